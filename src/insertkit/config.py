@@ -1,0 +1,297 @@
+"""Validated configuration with the paper's defaults.
+
+Every section is a frozen pydantic model that forbids unknown keys, so a typo in
+a TOML file is an error, not a silently ignored value. Units are SI and every
+field name carries its unit where it could be ambiguous. ``load_config`` reads
+a TOML file; ``Config().to_toml()`` prints the full default configuration
+(``insertkit config show``).
+
+Defaults (paper, section VI-A and DESIGN.md): peg 20 mm, hole 22 mm, stiffness
+controller Kx = Ky = 10 N/mm and Kz = 2 N/mm at 280 Hz, accommodation on z.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import tomli_w
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from insertkit.errors import ConfigError
+
+Axis = Literal["x", "y", "z", "rx", "ry", "rz"]
+AXES: tuple[str, ...] = ("x", "y", "z", "rx", "ry", "rz")
+
+PositiveFloat = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+NonNegFloat = Annotated[float, Field(ge=0, allow_inf_nan=False)]
+FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
+
+
+class _Section(BaseModel):
+    """Base of every config section: immutable, no unknown keys, finite numbers."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, validate_default=True)
+
+
+class GeometryConfig(_Section):
+    """Peg, plate and hole. The plate's top surface is the world plane z = 0."""
+
+    peg_diameter_m: PositiveFloat = 0.020
+    hole_diameter_m: PositiveFloat = 0.022
+    peg_length_m: PositiveFloat = 0.080
+    plate_thickness_m: PositiveFloat = 0.020
+    plate_half_width_m: PositiveFloat = Field(0.040, description="half side of the square plate")
+    hole_xy_m: tuple[FiniteFloat, FiniteFloat] = (0.0, 0.0)
+    hole_chamfer_m: NonNegFloat = Field(0.0, description="45 deg chamfer width on the hole edge")
+    peg_chamfer_m: NonNegFloat = Field(0.0, description="45 deg chamfer width on the peg tip edge")
+
+    @model_validator(mode="after")
+    def _peg_fits(self) -> GeometryConfig:
+        if self.peg_diameter_m >= self.hole_diameter_m:
+            raise ValueError(
+                f"geometry.peg_diameter_m ({self.peg_diameter_m}) must be smaller than "
+                f"geometry.hole_diameter_m ({self.hole_diameter_m})"
+            )
+        if self.peg_chamfer_m >= self.peg_diameter_m / 2:
+            raise ValueError("geometry.peg_chamfer_m must be smaller than the peg radius")
+        if self.hole_diameter_m / 2 + self.hole_chamfer_m >= self.plate_half_width_m:
+            raise ValueError("geometry.plate_half_width_m must exceed the hole radius plus chamfer")
+        return self
+
+    @property
+    def peg_radius_m(self) -> float:
+        return self.peg_diameter_m / 2
+
+    @property
+    def hole_radius_m(self) -> float:
+        return self.hole_diameter_m / 2
+
+    @property
+    def clearance_m(self) -> float:
+        """Radial clearance: the largest misalignment that still drops in (m)."""
+        return self.hole_radius_m - self.peg_radius_m
+
+
+class SensorConfig(_Section):
+    """Wrist force/torque sensor: mounting, noise and bias (an ATI Mini45 by default)."""
+
+    offset_m: PositiveFloat = Field(0.060, description="height of the sensor origin above the peg tip")
+    lateral_offset_m: tuple[FiniteFloat, FiniteFloat] = (0.0, 0.0)
+    tilt_deg: tuple[FiniteFloat, FiniteFloat] = Field(
+        (0.0, 0.0), description="sensor frame rotation about the peg's x then y axis"
+    )
+    noise_force_n: NonNegFloat = 0.05
+    noise_torque_nm: NonNegFloat = 0.0005
+    bias_force_n: tuple[FiniteFloat, FiniteFloat, FiniteFloat] = (0.3, -0.2, 0.5)
+    bias_torque_nm: tuple[FiniteFloat, FiniteFloat, FiniteFloat] = (0.004, -0.003, 0.001)
+    range_force_n: PositiveFloat = Field(290.0, description="saturation, per force axis")
+    range_torque_nm: PositiveFloat = Field(10.0, description="saturation, per torque axis")
+
+
+class RobotConfig(_Section):
+    """The robot's own Cartesian stiffness controller (paper, section VI-A)."""
+
+    control_rate_hz: PositiveFloat = 280.0
+    stiffness_n_per_mm: tuple[PositiveFloat, PositiveFloat, PositiveFloat] = (10.0, 10.0, 2.0)
+    rotational_stiffness_nm_per_rad: PositiveFloat | None = Field(
+        None, description="None: a rotationally rigid wrist (the default, 'stiff')"
+    )
+    damping_ratio: PositiveFloat = 1.0
+    mass_kg: PositiveFloat = Field(1.0, description="effective moving mass of the arm at the TCP")
+    tool_mass_kg: PositiveFloat = Field(0.1, description="peg below the sensor; tared away")
+
+    @property
+    def control_period_s(self) -> float:
+        return 1.0 / self.control_rate_hz
+
+    @property
+    def stiffness_n_per_m(self) -> tuple[float, float, float]:
+        return tuple(1000.0 * k for k in self.stiffness_n_per_mm)  # type: ignore[return-value]
+
+
+class ContactConfig(_Section):
+    """Elastic-foundation contact of the peg's bottom face on the plate (see sim/foundation.py)."""
+
+    foundation_modulus_n_per_m3: PositiveFloat = 1e10
+    foundation_damping_n_s_per_m3: NonNegFloat = 2e6
+    friction: NonNegFloat = 0.3
+    friction_slip_m_s: PositiveFloat = Field(1e-4, description="regularisation of Coulomb friction")
+    max_penetration_m: PositiveFloat = Field(1e-3, description="foundation layer depth (force cap)")
+
+
+class SimConfig(_Section):
+    """MuJoCo integration settings."""
+
+    substeps: Annotated[int, Field(ge=1, le=64)] = 4
+    solver_iterations: Annotated[int, Field(ge=1, le=1000)] = 50
+    contact: ContactConfig = ContactConfig()
+
+
+class AccommodationConfig(_Section):
+    """Generalized accommodation controller, eq. (1) of the paper.
+
+    x_c[k] = x_c[k-1] + dx_r[k] + sum_{i<=k} gamma^(k-i) K_a f[i]; with a reference
+    advancing at speed v the contact force converges to v*T*(1-gamma)/K_a.
+    """
+
+    axes: tuple[Axis, ...] = ("z",)
+    gamma: Annotated[float, Field(gt=0, lt=1)] = 0.5
+    gain_m_per_n: PositiveFloat = Field(
+        2.0e-6, description="K_a: position correction per newton per control step"
+    )
+    approach_speed_m_s: PositiveFloat = Field(0.010, description="reference speed v in contact")
+    force_limit_n: PositiveFloat = Field(30.0, description="hard contact-force limit")
+
+    def predicted_force_n(self, control_period_s: float) -> float:
+        """Steady contact force v*T*(1-gamma)/K_a (N)."""
+        return self.approach_speed_m_s * control_period_s * (1 - self.gamma) / self.gain_m_per_n
+
+
+class SteadyStateConfig(_Section):
+    """Online quasi-static wrench detector (moving window)."""
+
+    window_s: PositiveFloat = 0.1
+    force_tolerance_n: PositiveFloat = Field(0.05, description="max |mean slope| * window, force")
+    torque_tolerance_nm: PositiveFloat = Field(0.002, description="same for torques")
+    min_contact_force_n: PositiveFloat = Field(1.0, description="|Fz| below this is free space")
+
+
+class DescentConfig(_Section):
+    """One descent attempt onto the hole."""
+
+    hover_height_m: PositiveFloat = Field(0.004, description="start height of the tip above the plate")
+    insert_depth_m: PositiveFloat = Field(0.005, description="tip depth below the plate that counts as inserted")
+    retract_height_m: PositiveFloat = Field(0.004, description="tip height after a vertical retract")
+    max_duration_s: PositiveFloat = Field(30.0, description="cap on one attempt (the paper's 30 s)")
+    retract_speed_m_s: PositiveFloat = 0.02
+    move_speed_m_s: PositiveFloat = 0.02
+
+
+class ExplorationConfig(_Section):
+    """Self-supervised data collection (paper, section VI-A)."""
+
+    trials: Annotated[int, Field(ge=1)] = 1200
+    radius_m: PositiveFloat | None = Field(None, description="R; None: the peg radius")
+    region: Literal["square", "disc"] = "square"
+    approach: Literal["straight", "dmp"] = "straight"
+
+
+class ModelConfig(_Section):
+    """Gaussian-process models of the misalignment (RBF + White kernel)."""
+
+    length_scale: PositiveFloat = 1.0
+    noise_level: PositiveFloat = 0.1
+    n_restarts_optimizer: Annotated[int, Field(ge=0, le=20)] = 1
+    max_train_points: Annotated[int, Field(ge=10)] = 2000
+
+
+class InsertionConfig(_Section):
+    """Corrective insertion loop (paper, section VI-D)."""
+
+    step_m: PositiveFloat = Field(0.002, description="unit correction step per axis")
+    step_shrink: Annotated[float, Field(gt=0, lt=1)] = 0.5
+    min_step_m: PositiveFloat = 0.0005
+    max_attempts: Annotated[int, Field(ge=1, le=1000)] = 10
+    max_divergence_m: PositiveFloat = 0.015
+
+
+class CameraConfig(_Section):
+    """A camera's error on the hole position."""
+
+    error_radius_m: PositiveFloat | None = Field(None, description="'error added': uniform in [-R, R]^2; None: R")
+    bias_m: PositiveFloat = Field(0.004, description="'moving hole': bias magnitude")
+    bias_direction_deg: FiniteFloat = 35.0
+    noise_m: NonNegFloat = 0.0015
+    region_m: tuple[PositiveFloat, PositiveFloat] = (0.12, 0.10)
+
+
+class Config(_Section):
+    """The whole insertkit configuration."""
+
+    seed: Annotated[int, Field(ge=0)] = 0
+    geometry: GeometryConfig = GeometryConfig()
+    sensor: SensorConfig = SensorConfig()
+    robot: RobotConfig = RobotConfig()
+    sim: SimConfig = SimConfig()
+    accommodation: AccommodationConfig = AccommodationConfig()
+    steady_state: SteadyStateConfig = SteadyStateConfig()
+    descent: DescentConfig = DescentConfig()
+    exploration: ExplorationConfig = ExplorationConfig()
+    model: ModelConfig = ModelConfig()
+    insertion: InsertionConfig = InsertionConfig()
+    camera: CameraConfig = CameraConfig()
+
+    @property
+    def exploration_radius_m(self) -> float:
+        """R of the exploration square/disc (m): the peg radius unless set."""
+        r = self.exploration.radius_m
+        return self.geometry.peg_radius_m if r is None else r
+
+    def to_toml(self) -> str:
+        """The full configuration as TOML (None values are omitted: they mean 'default')."""
+        return tomli_w.dumps(_drop_none(self.model_dump(mode="json")))
+
+    def with_updates(self, **sections: dict[str, Any]) -> Config:
+        """A copy with some fields replaced, validated: ``cfg.with_updates(accommodation={"gamma": .7})``."""
+        data = self.model_dump()
+        for name, values in sections.items():
+            if isinstance(values, dict):
+                data.setdefault(name, {}).update(values)
+            else:
+                data[name] = values
+        return validate_config(data)
+
+
+def _drop_none(d: Any) -> Any:
+    if isinstance(d, dict):
+        return {k: _drop_none(v) for k, v in d.items() if v is not None}
+    return d
+
+
+def _format_validation_error(exc: ValidationError) -> str:
+    parts = []
+    for err in exc.errors():
+        loc = ".".join(str(p) for p in err["loc"]) or "config"
+        msg = err["msg"]
+        if err["type"] == "extra_forbidden":
+            msg = "unknown key"
+        elif msg.startswith("Value error, "):
+            msg = msg[len("Value error, ") :]
+        parts.append(f"{loc}: {msg}" + (f" (got {err['input']!r})" if err["type"] != "extra_forbidden" and not isinstance(err.get("input"), dict) else ""))
+    return "invalid config: " + "; ".join(parts)
+
+
+def validate_config(data: dict[str, Any]) -> Config:
+    """Build a :class:`Config` from a dict, raising :class:`ConfigError` with one clear line."""
+    try:
+        return Config.model_validate(data)
+    except ValidationError as exc:
+        raise ConfigError(_format_validation_error(exc)) from None
+
+
+def load_config(path: str | Path | None) -> Config:
+    """Load a TOML config file; ``None`` gives the defaults. Missing keys take defaults."""
+    if path is None:
+        return Config()
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ConfigError(f"config file not found: {p}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"cannot read config file {p}: {exc}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"malformed TOML in {p}: {exc}") from None
+    return validate_config(data)
+
+
+def finite(value: float, name: str) -> float:
+    """Return ``value`` if finite, else raise ConfigError naming ``name``."""
+    if not math.isfinite(value):
+        raise ConfigError(f"{name} must be a finite number (got {value})")
+    return value

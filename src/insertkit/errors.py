@@ -1,0 +1,32 @@
+"""One exception hierarchy for insertkit.
+
+Every error a user can cause (bad config, bad file, bad model, a sensor fault)
+is an :class:`InsertkitError`. The command line turns these into one clear line
+and exit code 2; anything else is a bug and keeps its traceback.
+"""
+
+from __future__ import annotations
+
+
+class InsertkitError(Exception):
+    """Base class of all errors a user can cause and fix."""
+
+
+class ConfigError(InsertkitError, ValueError):
+    """A configuration value is missing, malformed or out of range."""
+
+
+class DataError(InsertkitError, ValueError):
+    """A data file (CSV demonstration, HDF5 dataset) is missing, corrupt or foreign."""
+
+
+class ModelError(InsertkitError, ValueError):
+    """A model or skill file is missing, tampered with, or of the wrong version."""
+
+
+class SafetyFault(InsertkitError, RuntimeError):
+    """The safety supervisor stopped the robot; ``reason`` is the reason code."""
+
+    def __init__(self, reason: str, message: str = "") -> None:
+        self.reason = reason
+        super().__init__(f"{reason}: {message}" if message else reason)
