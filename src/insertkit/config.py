@@ -143,11 +143,25 @@ class AccommodationConfig(_Section):
         2.0e-6, description="K_a: position correction per newton per control step"
     )
     approach_speed_m_s: PositiveFloat = Field(0.010, description="reference speed v in contact")
-    force_limit_n: PositiveFloat = Field(30.0, description="hard contact-force limit")
+    max_correction_m_per_tick: PositiveFloat = Field(
+        2e-4, description="bound on the accommodation correction per tick (spike guard)"
+    )
 
     def predicted_force_n(self, control_period_s: float) -> float:
         """Steady contact force v*T*(1-gamma)/K_a (N)."""
         return self.approach_speed_m_s * control_period_s * (1 - self.gamma) / self.gain_m_per_n
+
+
+class SafetyConfig(_Section):
+    """Safety supervisor below every strategy (issue 6)."""
+
+    force_limit_n: PositiveFloat = Field(30.0, description="hard contact-force limit, |F|")
+    torque_limit_nm: PositiveFloat = Field(3.0, description="hard contact-torque limit, |M|")
+    stale_ticks: Annotated[int, Field(ge=1, le=1000)] = Field(
+        5, description="sequence number not advancing for this many ticks is a fault"
+    )
+    drift_tolerance_n: PositiveFloat = Field(0.5, description="free-space |F| after retract")
+    drift_tolerance_nm: PositiveFloat = Field(0.02, description="free-space |M| after retract")
 
 
 class SteadyStateConfig(_Section):
@@ -217,6 +231,7 @@ class Config(_Section):
     robot: RobotConfig = RobotConfig()
     sim: SimConfig = SimConfig()
     accommodation: AccommodationConfig = AccommodationConfig()
+    safety: SafetyConfig = SafetyConfig()
     steady_state: SteadyStateConfig = SteadyStateConfig()
     descent: DescentConfig = DescentConfig()
     exploration: ExplorationConfig = ExplorationConfig()

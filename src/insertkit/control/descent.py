@@ -1,0 +1,257 @@
+"""One insertion attempt: descend onto the hole under supervision, and the moves around it.
+
+An attempt (:func:`run_descent`) follows a reference that either comes from a DMP
+rollout (then continues past its end at the constant approach speed ``v`` along
+-z) or, for a straight descent, starts at the current pose and advances at ``v``
+along -z above ``target_xy``. The reference goes through the accommodation
+controller (eq. 1) or, for comparison, a plain stiffness controller (x_c = x_r).
+Every tick the safety supervisor sees the state first; the attempt ends when
+
+* the tip is ``insert_depth_m`` below the plate surface (z = 0): ``"inserted"``;
+* the contact wrench has settled (steady-state detector): ``"steady"``;
+* ``max_duration_s`` has passed: ``"timeout"``;
+* the supervisor latched a fault: its reason code (``"force_limit"``, ``"nan"``, ...),
+  and the arm retracts vertically at once.
+
+All positions are TCP (peg tip) positions in the robot base frame (m); the wrench
+is the tared contact wrench on the peg in the sensor frame (N, N*m).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from insertkit.config import Config
+from insertkit.control.accommodation import AccommodationController, StiffnessPassthrough
+from insertkit.control.safety import SafetySupervisor
+from insertkit.control.steady_state import SteadyStateDetector
+from insertkit.robot import Robot
+
+__all__ = [
+    "PHASE_CONTACT",
+    "PHASE_FREE",
+    "PHASE_RETRACT",
+    "PHASE_STEADY",
+    "DescentResult",
+    "Trace",
+    "move_to",
+    "retract",
+    "run_descent",
+]
+
+PHASE_FREE, PHASE_CONTACT, PHASE_STEADY, PHASE_RETRACT = 0, 1, 2, 3
+
+ControllerName = Literal["gac", "stiffness"]
+
+
+@dataclass(frozen=True)
+class Trace:
+    """Time series of one attempt, one row per control tick.
+
+    Attributes:
+        time_s: (N,) time since the attempt started (s).
+        commanded_position: (N, 3) commanded TCP position, base frame (m).
+        measured_position: (N, 3) measured TCP position, base frame (m).
+        wrench: (N, 6) contact wrench on the peg, sensor frame (N, N*m).
+        phase: (N,) int8, PHASE_FREE / PHASE_CONTACT / PHASE_STEADY / PHASE_RETRACT.
+    """
+
+    time_s: NDArray[np.float64]
+    commanded_position: NDArray[np.float64]
+    measured_position: NDArray[np.float64]
+    wrench: NDArray[np.float64]
+    phase: NDArray[np.int8]
+
+    def as_dict(self) -> dict[str, NDArray]:
+        return {
+            "time_s": self.time_s,
+            "commanded_position": self.commanded_position,
+            "measured_position": self.measured_position,
+            "wrench": self.wrench,
+            "phase": self.phase,
+        }
+
+
+@dataclass(frozen=True)
+class DescentResult:
+    """Outcome of one attempt (see module docstring for ``reason``)."""
+
+    inserted: bool
+    reason: str
+    steady_wrench: NDArray[np.float64] | None
+    settle_time_s: float | None
+    max_force_n: float
+    duration_s: float
+    final_position: NDArray[np.float64]
+    trace: Trace = field(repr=False)
+    fault_detail: str = ""
+
+    @property
+    def faulted(self) -> bool:
+        return self.reason not in ("inserted", "steady", "timeout")
+
+
+class _Recorder:
+    """Preallocated trace buffer (no allocation per tick beyond the row copy)."""
+
+    def __init__(self, capacity: int) -> None:
+        self.n = 0
+        self.t = np.empty(capacity)
+        self.xc = np.empty((capacity, 3))
+        self.x = np.empty((capacity, 3))
+        self.w = np.empty((capacity, 6))
+        self.ph = np.empty(capacity, dtype=np.int8)
+
+    def add(self, t: float, xc: NDArray, x: NDArray, w: NDArray, ph: int) -> None:
+        i = self.n
+        if i == self.t.shape[0]:
+            return  # capacity is the attempt's tick cap; never reached in practice
+        self.t[i], self.xc[i], self.x[i], self.w[i], self.ph[i] = t, xc, x, w, ph
+        self.n += 1
+
+    def trace(self) -> Trace:
+        n = self.n
+        return Trace(self.t[:n].copy(), self.xc[:n].copy(), self.x[:n].copy(), self.w[:n].copy(), self.ph[:n].copy())
+
+
+def _min_jerk(s: float) -> float:
+    """Minimum-jerk time scaling 10s^3 - 15s^4 + 6s^5 on s in [0, 1]."""
+    return s * s * s * (10.0 + s * (-15.0 + 6.0 * s))
+
+
+def move_to(
+    robot: Robot,
+    target: ArrayLike,
+    *,
+    speed_m_s: float,
+    settle_s: float = 0.1,
+    start: ArrayLike | None = None,
+) -> None:
+    """Free-space straight-line move of the TCP to ``target`` (3,) with a minimum-jerk profile.
+
+    The duration is 1.875 * distance / speed (the peak speed of a minimum-jerk move is
+    1.875x its mean), then ``settle_s`` of holding the target. Uses only commands, never
+    the wrench, so it is the safe action even when the sensor has failed.
+    """
+    goal = np.asarray(target, dtype=float)
+    p0 = np.asarray(robot.read().commanded_position if start is None else start, dtype=float)
+    dist = float(np.linalg.norm(goal - p0))
+    period = robot.control_period_s
+    n = max(1, int(np.ceil(1.875 * dist / speed_m_s / period))) if dist > 0 else 1
+    for k in range(1, n + 1):
+        robot.command(p0 + (goal - p0) * _min_jerk(k / n))
+    for _ in range(int(round(settle_s / period))):
+        robot.command(goal)
+
+
+def retract(robot: Robot, config: Config, *, height_m: float | None = None) -> None:
+    """Retract vertically to ``height_m`` above the plate (default descent.retract_height_m)."""
+    st = robot.read()
+    z = config.descent.retract_height_m if height_m is None else height_m
+    # Start from the measured pose: after a stop the command may be far below the tip.
+    target = np.array([st.commanded_position[0], st.commanded_position[1], max(z, st.position[2])])
+    start = np.array([st.commanded_position[0], st.commanded_position[1], st.position[2]])
+    move_to(robot, target, speed_m_s=config.descent.retract_speed_m_s, start=start)
+
+
+def run_descent(
+    robot: Robot,
+    config: Config,
+    *,
+    target_xy: ArrayLike | None = None,
+    reference: ArrayLike | None = None,
+    controller: ControllerName = "gac",
+    supervisor: SafetySupervisor | None = None,
+    stop_on_steady: bool = True,
+    max_duration_s: float | None = None,
+) -> DescentResult:
+    """Run one supervised descent attempt and return its result and trace.
+
+    Args:
+        robot: any :class:`~insertkit.robot.Robot`, tared in free space by the caller.
+        config: the configuration (accommodation, steady state, descent, safety).
+        target_xy: (2,) where a straight descent aims (m); default: the current command's x, y.
+        reference: (M, 3) reference positions at the control period (e.g. a DMP rollout)
+            whose first row is the start; after its end the reference continues at
+            ``accommodation.approach_speed_m_s`` along -z.
+        controller: "gac" (eq. 1 on the configured axes) or "stiffness" (x_c = x_r).
+        supervisor: the safety supervisor (a fresh one from config.safety by default).
+        stop_on_steady: end the attempt when the contact settles.
+        max_duration_s: cap (default descent.max_duration_s).
+    """
+    period = robot.control_period_s
+    sup = supervisor or SafetySupervisor(config.safety)
+    det = SteadyStateDetector.from_config(config.steady_state, period)
+    ctrl: AccommodationController | StiffnessPassthrough = (
+        AccommodationController.from_config(config.accommodation) if controller == "gac" else StiffnessPassthrough()
+    )
+    cap = config.descent.max_duration_s if max_duration_s is None else max_duration_s
+    n_max = int(np.ceil(cap / period))
+    step_z = config.accommodation.approach_speed_m_s * period
+    depth = config.descent.insert_depth_m
+    min_contact = config.steady_state.min_contact_force_n
+
+    st0 = robot.read()
+    start = st0.commanded_position.copy()
+    if reference is not None:
+        ref = np.asarray(reference, dtype=float).reshape(-1, 3)
+    else:
+        xy = start[:2] if target_xy is None else np.asarray(target_xy, dtype=float).reshape(2)
+        ref = np.array([[xy[0], xy[1], start[2]]])
+    ref_end = ref[-1]
+    xr6 = np.zeros(6)
+    xr6[:3] = ref[0]
+    ctrl.reset(xr6, np.concatenate([start, np.zeros(3)]))
+    rec = _Recorder(n_max + 1)
+
+    t0 = st0.time_s
+    reason, inserted, max_force = "timeout", False, 0.0
+    for k in range(n_max):
+        st = robot.read()
+        t = st.time_s - t0
+        fault = sup.check(st)
+        w = st.wrench
+        if fault is None:
+            max_force = max(max_force, float(np.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])))
+        phase = PHASE_STEADY if det.settled else (PHASE_CONTACT if fault is None and w[2] > min_contact else PHASE_FREE)
+        rec.add(t, st.commanded_position, st.position, w, phase)
+        if fault is not None:
+            reason = fault
+            break
+        if st.position[2] < -depth:
+            reason, inserted = "inserted", True
+            break
+        if det.update(t, w) and stop_on_steady:
+            reason = "steady"
+            break
+        # Reference for the next tick: the given rows, then constant speed down.
+        j = k + 1
+        if j < ref.shape[0]:
+            xr6[:3] = ref[j]
+        else:
+            xr6[:3] = ref_end
+            xr6[2] = ref_end[2] - step_z * (j - ref.shape[0] + 1)
+        robot.command(ctrl.update(xr6, st.wrench_in_base())[:3])
+    else:
+        reason = "timeout"
+
+    duration = robot.read().time_s - t0
+    final = robot.read().position.copy()
+    if sup.fault is not None:
+        robot.stop()
+        retract(robot, config)
+    return DescentResult(
+        inserted=inserted,
+        reason=reason,
+        steady_wrench=None if det.steady_wrench is None else det.steady_wrench.copy(),
+        settle_time_s=det.settle_time_s,
+        max_force_n=max_force,
+        duration_s=duration,
+        final_position=final,
+        trace=rec.trace(),
+        fault_detail=sup.fault_detail,
+    )

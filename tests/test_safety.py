@@ -1,0 +1,59 @@
+import numpy as np
+import pytest
+
+from insertkit.config import SafetyConfig
+from insertkit.control.safety import SafetySupervisor
+from insertkit.robot import Health, RobotState
+
+
+def state(seq, wrench=(0, 0, 5.0, 0, 0, 0), pos=(0, 0, 0.01), health=Health.OK):
+    return RobotState(
+        time_s=seq / 280,
+        seq=seq,
+        position=np.array(pos, float),
+        orientation=np.array([1.0, 0, 0, 0]),
+        wrench=np.array(wrench, float),
+        commanded_position=np.array(pos, float),
+        health=health,
+    )
+
+
+@pytest.mark.parametrize(
+    "bad,reason",
+    [
+        (state(3, wrench=(0, 0, np.nan, 0, 0, 0)), "nan"),
+        (state(3, pos=(0, np.inf, 0)), "nan"),
+        (state(3, health=Health.SATURATED), "saturated"),
+        (state(3, health=Health.SENSOR_FAULT), "sensor_fault"),
+        (state(3, wrench=(0, 0, 31.0, 0, 0, 0)), "force_limit"),
+        (state(3, wrench=(0, 0, 1.0, 4.0, 0, 0)), "force_limit"),
+    ],
+)
+def test_faults_latch_until_reset(bad, reason):
+    sup = SafetySupervisor()
+    assert sup.check(state(1)) is None and sup.check(state(2)) is None
+    assert sup.check(bad) == reason
+    assert not sup.allows_motion
+    assert sup.check(state(4)) == reason  # absorbing: a good reading does not clear it
+    sup.reset()
+    assert sup.allows_motion and sup.check(state(5)) is None
+
+
+def test_stale_sequence():
+    sup = SafetySupervisor(SafetyConfig(stale_ticks=3))
+    assert sup.check(state(7)) is None
+    assert sup.check(state(7)) is None
+    assert sup.check(state(7)) is None
+    assert sup.check(state(7)) == "stale"
+
+
+def test_drift_check():
+    sup = SafetySupervisor()
+    assert sup.check_drift(np.array([0.1, 0, 0.1, 0, 0.001, 0])) is None
+    assert sup.check_drift(np.array([0, 0, 0.8, 0, 0, 0])) == "drift"
+    assert "after retract" in sup.fault_detail
+
+
+def test_force_limit_is_configurable():
+    sup = SafetySupervisor(SafetyConfig(force_limit_n=10.0))
+    assert sup.check(state(1, wrench=(0, 0, 11.0, 0, 0, 0))) == "force_limit"
