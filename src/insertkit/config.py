@@ -222,6 +222,50 @@ class CameraConfig(_Section):
     region_m: tuple[PositiveFloat, PositiveFloat] = (0.12, 0.10)
 
 
+class DMPConfig(_Section):
+    """Discrete DMP per Cartesian axis (Ijspeert et al. 2013; see control/dmp.py).
+
+    tau*ds/dt = -alpha_s*s;  tau*dz = alpha_z*(beta_z*(g - y) - z) + f(s);  tau*dy = z.
+    """
+
+    n_basis: Annotated[int, Field(ge=2, le=1000)] = 50
+    alpha_z: PositiveFloat = 25.0
+    beta_z: PositiveFloat | None = Field(None, description="None: alpha_z / 4 (critical damping)")
+    alpha_s: PositiveFloat = Field(4.605170185988091, description="phase at t = tau is exp(-alpha_s) (0.01)")
+    basis_overlap: Annotated[float, Field(gt=0, lt=1)] = Field(
+        0.5, description="value of a basis function at its neighbours' centres"
+    )
+    regularization: NonNegFloat = Field(1e-9, description="ridge penalty per sample on the weights")
+    min_amplitude_m: PositiveFloat = Field(
+        1e-3, description="|g - y0| below this: the axis's forcing term is not scaled by (g - y0)"
+    )
+    min_amplitude_ratio: Annotated[float, Field(ge=0, le=1)] = Field(
+        0.2, description="same, relative to the demonstration's extent on that axis"
+    )
+    dt_s: PositiveFloat = Field(1 / 280, description="integration step of a rollout (the control period)")
+
+
+class DemoConfig(_Section):
+    """The scripted teacher: a person with a joystick (learning/demonstration.py)."""
+
+    start_position_m: tuple[FiniteFloat, FiniteFloat, PositiveFloat] = Field(
+        (0.05, -0.04, 0.08), description="TCP (peg tip) start in the base frame"
+    )
+    hover_height_m: PositiveFloat = Field(0.02, description="tip height above the plate for the pause")
+    insert_depth_m: Annotated[float, Field(gt=0, le=0.05)] = Field(
+        0.008, description="final tip depth below the plate's top surface"
+    )
+    approach_speed_m_s: PositiveFloat = Field(0.04, description="mean speed from the start to above the hole")
+    descent_speed_m_s: PositiveFloat = Field(0.01, description="mean speed from above the hole into it")
+    pause_s: NonNegFloat = Field(1.0, description="pause above the hole")
+    final_hold_s: NonNegFloat = Field(0.5, description="rest at the end, so the demonstration ends still")
+    speed_unevenness: Annotated[float, Field(ge=0, lt=0.9)] = Field(
+        0.2, description="relative amplitude of the slow random speed modulation"
+    )
+    path_bow_m: NonNegFloat = Field(0.004, description="largest sideways bow of the approach path")
+    seed_offset: Annotated[int, Field(ge=0)] = Field(1000, description="separates the teacher's random stream")
+
+
 class Config(_Section):
     """The whole insertkit configuration."""
 
@@ -238,6 +282,8 @@ class Config(_Section):
     model: ModelConfig = ModelConfig()
     insertion: InsertionConfig = InsertionConfig()
     camera: CameraConfig = CameraConfig()
+    dmp: DMPConfig = DMPConfig()
+    demo: DemoConfig = DemoConfig()
 
     @property
     def exploration_radius_m(self) -> float:
