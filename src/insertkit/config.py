@@ -210,6 +210,12 @@ class InsertionConfig(_Section):
     min_step_m: PositiveFloat = 0.0005
     max_attempts: Annotated[int, Field(ge=1, le=1000)] = 10
     max_divergence_m: PositiveFloat = 0.015
+    strategy: Literal["sign", "regression"] = Field(
+        "sign", description="sign: the paper's unit steps; regression: jump by the GP mean first"
+    )
+    confidence: Annotated[float, Field(ge=0, le=0.5)] = Field(
+        0.3, description="regression strategy: use the GP mean only where |P(d>0) - 1/2| >= this"
+    )
 
 
 class CameraConfig(_Section):

@@ -1,0 +1,205 @@
+"""Insertion strategies: the DMP alone (LfD) and the force-corrected loop (LfD+SL).
+
+LfD (paper, section VI-D): roll the DMP out from the current pose to the goal
+estimate and execute it with the accommodation controller on the approach axis;
+the peg goes in only if the estimate is within the clearance.
+
+LfD+SL: the same first attempt; on a contact that does not insert, the quasi-steady
+wrench goes to the learned model, which gives the direction of the misalignment per
+axis (P(d > 0)); the robot retracts vertically, moves a step per axis against the
+predicted misalignment and descends again:
+
+    step_j[k] = -sign(p_j - 1/2) * s_j[k],   s_j[k] = max(shrink * s_j[k-1], s_min)
+                                              if the predicted sign on axis j flipped,
+
+so it does not cycle around the hole. ``strategy = "regression"`` (beyond the paper)
+moves by the GP's mean estimate -d_mean instead, clipped to [s_min, 2*R] per axis,
+when the prediction is confident (|p - 1/2| large), and falls back to the sign step
+otherwise. Failure after ``max_attempts`` attempts, when the aim has moved more than
+``max_divergence_m`` from the first estimate, or on a safety fault. Every attempt is
+logged (wrench, prediction, step).
+
+Frames: xy positions in the robot base frame (m); d = peg - hole; wrench in the
+sensor frame (N, N*m).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+from typing import Literal, Protocol
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from insertkit.config import Config
+from insertkit.control.descent import DescentResult, move_to, retract, run_descent
+from insertkit.control.safety import SafetySupervisor
+from insertkit.robot import Robot
+
+__all__ = ["AttemptLog", "InsertionResult", "MisalignmentPredictor", "Skill", "insert"]
+
+
+class MisalignmentPredictor(Protocol):
+    """What the loop needs of a learned model (insertkit.learning.models.MisalignmentModel)."""
+
+    def predict(self, wrench: ArrayLike) -> tuple[NDArray, NDArray, NDArray]:
+        """(d_mean (2,), d_std (2,), P(d > 0) (2,)) for one wrench (6,)."""
+        ...
+
+
+class Skill(Protocol):
+    """What the loop needs of a movement primitive (insertkit.control.dmp.CartesianDMP)."""
+
+    def rollout(self, start: ArrayLike, goal: ArrayLike, *, dt: float | None = None) -> tuple[NDArray, NDArray, NDArray]:
+        ...
+
+
+@dataclass
+class AttemptLog:
+    """One attempt of the loop (JSON-ready through :meth:`as_dict`)."""
+
+    attempt: int
+    aim_xy_m: list[float]
+    reason: str
+    inserted: bool
+    max_force_n: float
+    duration_s: float
+    steady_wrench: list[float] | None = None
+    predicted_d_m: list[float] | None = None
+    predicted_std_m: list[float] | None = None
+    sign_prob: list[float] | None = None
+    step_m: list[float] | None = None
+    drift: str | None = None
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass
+class InsertionResult:
+    """Outcome of one insertion with its attempts."""
+
+    success: bool
+    reason: str
+    attempts: list[AttemptLog] = field(default_factory=list)
+    robot_time_s: float = 0.0
+    max_force_n: float = 0.0
+    final_position_m: list[float] = field(default_factory=list)
+
+    @property
+    def n_attempts(self) -> int:
+        return len(self.attempts)
+
+
+def _attempt_log(k: int, aim: NDArray, res: DescentResult) -> AttemptLog:
+    return AttemptLog(
+        attempt=k,
+        aim_xy_m=[float(v) for v in aim],
+        reason=res.reason,
+        inserted=res.inserted,
+        max_force_n=float(res.max_force_n),
+        duration_s=float(res.duration_s),
+        steady_wrench=None if res.steady_wrench is None else [float(v) for v in res.steady_wrench],
+    )
+
+
+def _free_space_wrench(robot: Robot, ticks: int = 14) -> NDArray[np.float64]:
+    """Mean wrench over ``ticks`` ticks holding the current command (free space)."""
+    acc = np.zeros(6)
+    cmd = robot.read().commanded_position
+    for _ in range(ticks):
+        robot.command(cmd)
+        acc += robot.read().wrench
+    return acc / ticks
+
+
+def insert(
+    robot: Robot,
+    config: Config,
+    *,
+    goal_estimate: ArrayLike,
+    skill: Skill | None = None,
+    model: MisalignmentPredictor | None = None,
+    controller: Literal["lfd", "lfd+sl"] = "lfd+sl",
+    supervisor: SafetySupervisor | None = None,
+) -> InsertionResult:
+    """Insert the peg into the hole believed to be at ``goal_estimate``.
+
+    Args:
+        robot: the robot, tared or not (the loop tares in free space before each descent).
+        config: configuration (descent, insertion, safety, accommodation).
+        goal_estimate: (3,) the DMP goal (hole estimate x, y and the insertion z), m.
+        skill: a fitted DMP for the first approach; None moves straight to hover height.
+        model: the learned misalignment model (required for "lfd+sl").
+        controller: "lfd" (one attempt) or "lfd+sl" (the corrective loop).
+    """
+    if controller == "lfd+sl" and model is None:
+        raise ValueError("controller 'lfd+sl' needs a model")
+    ic, dc = config.insertion, config.descent
+    sup = supervisor or SafetySupervisor(config.safety)
+    goal = np.asarray(goal_estimate, dtype=float).reshape(3)
+    first_aim = goal[:2].copy()
+    aim = first_aim.copy()
+    t_start = robot.read().time_s
+    result = InsertionResult(success=False, reason="max_attempts")
+    step = np.full(2, ic.step_m)
+    prev_sign: NDArray | None = None
+    r_max = 2.0 * config.geometry.peg_radius_m
+
+    for k in range(ic.max_attempts):
+        if k == 0 and skill is not None:
+            start = robot.read().position
+            robot.tare()
+            _, ref, _ = skill.rollout(start, goal, dt=robot.control_period_s)
+            res = run_descent(robot, config, reference=ref, supervisor=sup)
+        else:
+            if k == 0:
+                move_to(robot, [aim[0], aim[1], dc.hover_height_m], speed_m_s=dc.move_speed_m_s)
+            robot.tare()  # in free space, right before contact (issue 6)
+            res = run_descent(robot, config, target_xy=aim, supervisor=sup)
+        log = _attempt_log(k + 1, aim, res)
+        result.attempts.append(log)
+        result.max_force_n = max(result.max_force_n, res.max_force_n)
+        if res.inserted:
+            result.success, result.reason = True, "inserted"
+            break
+        if res.faulted:
+            result.reason = res.reason  # run_descent already stopped and retracted
+            break
+        if controller == "lfd":
+            result.reason = "not_inserted" if res.reason == "steady" else res.reason
+            break
+        if res.steady_wrench is None:  # timeout without settling: nothing to learn from
+            result.reason = res.reason
+            break
+        assert model is not None
+        d_mean, d_std, p_pos = (np.asarray(a, dtype=float).reshape(2) for a in model.predict(res.steady_wrench))
+        sign = np.where(p_pos >= 0.5, 1.0, -1.0)
+        if prev_sign is not None:
+            flipped = sign != prev_sign
+            step = np.where(flipped, np.maximum(step * ic.step_shrink, ic.min_step_m), step)
+        prev_sign = sign
+        move = -sign * step
+        if ic.strategy == "regression":
+            confident = np.abs(p_pos - 0.5) >= ic.confidence
+            reg = -np.clip(np.abs(d_mean), ic.min_step_m, r_max) * sign
+            # Only trust the regression until the first sign flip on that axis.
+            move = np.where(confident & (step >= ic.step_m), reg, move)
+        log.predicted_d_m = [float(v) for v in d_mean]
+        log.predicted_std_m = [float(v) for v in d_std]
+        log.sign_prob = [float(v) for v in p_pos]
+        log.step_m = [float(v) for v in move]
+        aim = aim + move
+        # Retract, check the sensor in free space, move to the new aim.
+        retract(robot, config)
+        log.drift = sup.check_drift(_free_space_wrench(robot))
+        if log.drift is not None:
+            result.reason = "drift"
+            break
+        if np.hypot(*(aim - first_aim)) > ic.max_divergence_m:
+            result.reason = "diverged"
+            break
+        move_to(robot, [aim[0], aim[1], dc.retract_height_m], speed_m_s=dc.move_speed_m_s)
+    result.robot_time_s = float(robot.read().time_s - t_start)
+    result.final_position_m = [float(v) for v in robot.read().position]
+    return result

@@ -1,0 +1,1 @@
+"""Evaluation: camera error models, insertion protocols, figures and the paper's report."""

@@ -1,0 +1,61 @@
+"""A camera's estimate of the hole position, with the error of the paper's two protocols.
+
+* ``error-added`` (Table II, row 2): the estimate is the true hole position plus an
+  error uniform in [-R, R]^2 (R = camera.error_radius_m, default the peg radius), the
+  same distribution as the exploration data.
+* ``moving-hole`` (Table II, row 1): the paper saw its camera "biased in a particular
+  direction"; the error is a fixed bias (camera.bias_m at camera.bias_direction_deg)
+  plus isotropic Gaussian noise (camera.noise_m), redrawn until it is no larger than R
+  in norm.
+
+Positions are (x, y) in the robot base frame, m.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from insertkit.config import Config
+
+Protocol = Literal["error-added", "moving-hole"]
+PROTOCOLS: tuple[str, ...] = ("error-added", "moving-hole")
+
+__all__ = ["PROTOCOLS", "Camera", "Protocol"]
+
+
+class Camera:
+    """Simulated hole detector.
+
+    Args:
+        config: the configuration (camera and geometry sections).
+        protocol: which error model to apply.
+    """
+
+    def __init__(self, config: Config, protocol: Protocol) -> None:
+        if protocol not in PROTOCOLS:
+            raise ValueError(f"unknown protocol {protocol!r}; allowed: {PROTOCOLS}")
+        self.protocol = protocol
+        cam = config.camera
+        self.radius_m = config.geometry.peg_radius_m if cam.error_radius_m is None else cam.error_radius_m
+        th = np.deg2rad(cam.bias_direction_deg)
+        self.bias_m = cam.bias_m * np.array([np.cos(th), np.sin(th)])
+        self.noise_m = cam.noise_m
+        if protocol == "moving-hole" and cam.bias_m > self.radius_m:
+            raise ValueError(f"camera.bias_m ({cam.bias_m}) must not exceed R ({self.radius_m})")
+
+    def error(self, rng: np.random.Generator) -> NDArray[np.float64]:
+        """(2,) one draw of the estimation error (estimate - true), m."""
+        if self.protocol == "error-added":
+            return rng.uniform(-self.radius_m, self.radius_m, size=2)
+        for _ in range(1000):
+            e = self.bias_m + rng.normal(0.0, self.noise_m, size=2)
+            if np.hypot(*e) <= self.radius_m:
+                return e
+        return self.bias_m.copy()  # unreachable for sane configs (bias <= R is validated)
+
+    def estimate(self, true_xy: ArrayLike, rng: np.random.Generator) -> NDArray[np.float64]:
+        """(2,) the camera's estimate of a hole at ``true_xy`` (m)."""
+        return np.asarray(true_xy, dtype=float) + self.error(rng)

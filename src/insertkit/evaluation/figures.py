@@ -1,0 +1,101 @@
+"""Figures of attempts: the wrench against time (the paper's Fig. 3) and insertion traces.
+
+All functions write a PNG with matplotlib's Agg backend (no display needed) and
+return the path. Forces are plotted in N, moments in mN*m, positions in mm.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from numpy.typing import NDArray  # noqa: E402
+
+__all__ = ["plot_insertion_traces", "plot_wrench_traces"]
+
+_LABELS = ("Fx [N]", "Fy [N]", "Fz [N]", "Mx [mN*m]", "My [mN*m]", "Mz [mN*m]")
+
+
+def plot_wrench_traces(
+    traces: Mapping[str, tuple[NDArray[np.float64], NDArray[np.float64]]],
+    path: str | Path,
+    *,
+    title: str = "Contact wrench during a descent onto the rim",
+    predicted_force_n: float | None = None,
+    force_limit_n: float | None = None,
+) -> Path:
+    """Fig. 3: the six wrench components against time, one line per controller.
+
+    Args:
+        traces: label -> (time_s (N,), wrench (N, 6) in N and N*m).
+        path: output PNG.
+        predicted_force_n: draws the GAC's steady force v*T*(1-gamma)/K_a on the Fz panel.
+        force_limit_n: draws the hard force limit on the Fz panel.
+    """
+    fig, axes = plt.subplots(2, 3, figsize=(12, 6), sharex=True)
+    for label, (t, w) in traces.items():
+        w = np.asarray(w, dtype=float)
+        for j, ax in enumerate(axes.flat):
+            ax.plot(t, w[:, j] * (1e3 if j >= 3 else 1.0), lw=1.0, label=label)
+    for j, ax in enumerate(axes.flat):
+        ax.set_ylabel(_LABELS[j])
+        ax.grid(alpha=0.3)
+        if j >= 3:
+            ax.set_xlabel("time [s]")
+    fz = axes.flat[2]
+    if predicted_force_n is not None:
+        fz.axhline(predicted_force_n, color="k", ls="--", lw=0.8, label="v T (1-gamma)/K_a")
+    if force_limit_n is not None:
+        fz.axhline(force_limit_n, color="r", ls=":", lw=0.8, label="force limit")
+    fz.legend(fontsize=8)
+    fig.suptitle(title)
+    fig.tight_layout()
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
+def plot_insertion_traces(
+    runs: Sequence[Mapping[str, object]],
+    path: str | Path,
+    *,
+    hole_radius_m: float,
+    peg_radius_m: float,
+    title: str = "Peg path over the hole, one marker per attempt",
+) -> Path:
+    """Plan view (x, y relative to the true hole, mm) of the corrective insertion attempts.
+
+    Args:
+        runs: each with "attempt_xy" ((K, 2) tip positions of the attempts relative to the
+            hole, m) and "success" (bool).
+    """
+    fig, ax = plt.subplots(figsize=(6, 6))
+    th = np.linspace(0, 2 * np.pi, 200)
+    ax.plot(hole_radius_m * 1e3 * np.cos(th), hole_radius_m * 1e3 * np.sin(th), "k-", lw=1.2, label="hole")
+    clr = hole_radius_m - peg_radius_m
+    ax.plot(clr * 1e3 * np.cos(th), clr * 1e3 * np.sin(th), "g--", lw=0.8, label="clearance")
+    for run in runs:
+        xy = np.asarray(run["attempt_xy"], dtype=float).reshape(-1, 2) * 1e3
+        color = "tab:blue" if run.get("success") else "tab:red"
+        ax.plot(xy[:, 0], xy[:, 1], "-", color=color, lw=0.8, alpha=0.7)
+        ax.plot(xy[0, 0], xy[0, 1], "o", color=color, ms=4)
+        ax.plot(xy[-1, 0], xy[-1, 1], "x", color=color, ms=6)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x - hole x [mm]")
+    ax.set_ylabel("y - hole y [mm]")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="upper right")
+    ax.set_title(title)
+    fig.tight_layout()
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
