@@ -272,6 +272,34 @@ class DemoConfig(_Section):
     seed_offset: Annotated[int, Field(ge=0)] = Field(1000, description="separates the teacher's random stream")
 
 
+class FaultConfig(_Section):
+    """Faults injected into the wrench stream (insertkit.faults.FaultyRobot); all off by default.
+
+    Times are seconds of robot time since the wrapper was created or reset.
+    """
+
+    noise_force_n: NonNegFloat = Field(0.0, description="extra Gaussian noise, force channels")
+    noise_torque_nm: NonNegFloat = Field(0.0, description="extra Gaussian noise, torque channels")
+    bias_step_force_n: tuple[FiniteFloat, FiniteFloat, FiniteFloat] = (0.0, 0.0, 0.0)
+    bias_step_torque_nm: tuple[FiniteFloat, FiniteFloat, FiniteFloat] = (0.0, 0.0, 0.0)
+    bias_step_at_s: NonNegFloat = Field(0.0, description="time of the bias step")
+    drift_force_n_per_s: tuple[FiniteFloat, FiniteFloat, FiniteFloat] = Field(
+        (0.0, 0.0, 0.0), description="bias ramp (thermal drift), force channels"
+    )
+    drift_torque_nm_per_s: tuple[FiniteFloat, FiniteFloat, FiniteFloat] = (0.0, 0.0, 0.0)
+    dropout_probability: Annotated[float, Field(ge=0, lt=1)] = Field(
+        0.0, description="per tick: the packet is not refreshed (repeated sequence number)"
+    )
+    dropout_burst_ticks: Annotated[int, Field(ge=1, le=100000)] = Field(
+        1, description="length of one dropout (ticks)"
+    )
+    nan_at_s: NonNegFloat | None = Field(None, description="start of a NaN burst; None: none")
+    nan_ticks: Annotated[int, Field(ge=1, le=100000)] = 3
+    latency_ticks: Annotated[int, Field(ge=0, le=1000)] = Field(0, description="wrench delayed by k ticks")
+    saturation_force_n: PositiveFloat | None = Field(None, description="clip |F_i| at this range and flag")
+    saturation_torque_nm: PositiveFloat | None = None
+
+
 class Config(_Section):
     """The whole insertkit configuration."""
 
@@ -288,6 +316,7 @@ class Config(_Section):
     model: ModelConfig = ModelConfig()
     insertion: InsertionConfig = InsertionConfig()
     camera: CameraConfig = CameraConfig()
+    faults: FaultConfig = FaultConfig()
     dmp: DMPConfig = DMPConfig()
     demo: DemoConfig = DemoConfig()
 
