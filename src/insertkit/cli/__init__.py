@@ -16,6 +16,7 @@ from insertkit.errors import InsertkitError
 from insertkit.cli import config_cmd as _config_cmd  # noqa: E402,F401
 # --- command modules: add one import line per module below this line ---
 from insertkit.cli import probe_cmd as _probe_cmd  # noqa: E402,F401
+from insertkit.cli import evaluate_cmd as _evaluate_cmd  # noqa: E402,F401
 
 
 def main(argv: list[str] | None = None) -> None:

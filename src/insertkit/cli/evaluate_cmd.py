@@ -1,0 +1,102 @@
+"""``insertkit evaluate``: the paper's Table II protocols for one controller."""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from insertkit.cli._app import ConfigOption, app, get_config, user_errors
+from insertkit.cli._progress import trial_progress
+from insertkit.errors import ConfigError, ModelError
+
+
+def _check_inputs(model: Path | None, skill: Path, protocol: str, controller: str, trials: int, workers: int) -> None:
+    from insertkit.evaluation.camera import PROTOCOLS
+    from insertkit.evaluation.protocols import CONTROLLERS
+
+    if protocol not in PROTOCOLS:
+        raise ConfigError(f"--protocol must be one of {', '.join(PROTOCOLS)} (got {protocol!r})")
+    if controller not in CONTROLLERS:
+        raise ConfigError(f"--controller must be one of {', '.join(CONTROLLERS)} (got {controller!r})")
+    if trials < 1:
+        raise ConfigError(f"--trials must be >= 1 (got {trials})")
+    if workers < 1:
+        raise ConfigError(f"--workers must be >= 1 (got {workers})")
+    if controller == "lfd+sl" and model is None:
+        raise ConfigError("--controller lfd+sl needs --model MODEL_DIR")
+    if not skill.is_file():
+        raise ModelError(f"skill file not found: {skill}")
+    if model is not None and not model.is_dir():
+        raise ModelError(f"model directory not found: {model}")
+
+
+def evaluate_run(cfg, *, model, skill, protocol, controller, trials, seed, workers, label=None) -> dict:  # noqa: ANN001
+    """Run one protocol with a progress bar; returns the JSON document."""
+    from insertkit.control.dmp import CartesianDMP
+    from insertkit.evaluation.protocols import run_protocol
+    from insertkit.learning.models import MisalignmentModel
+
+    # Verify the files here, once, so that a bad file is one clear error and not one per worker.
+    CartesianDMP.load(skill)
+    if model is not None:
+        MisalignmentModel.load(model)
+    ok = 0
+    with trial_progress() as bar:
+        task = bar.add_task(label or f"{protocol} {controller}", total=trials, status="")
+
+        def tick(o) -> None:  # noqa: ANN001
+            nonlocal ok
+            ok += o.success
+            bar.update(task, advance=1, status=f"{ok} ok")
+
+        return run_protocol(
+            cfg,
+            model_dir=model,
+            skill_path=skill,
+            protocol=protocol,
+            controller=controller,
+            trials=trials,
+            seed=seed,
+            workers=workers,
+            progress=tick,
+        )
+
+
+@app.command("evaluate")
+@user_errors
+def evaluate(
+    skill: Annotated[Path, typer.Option(help="DMP skill file from `insertkit dmp fit`")],
+    model: Annotated[Path | None, typer.Option(help="model directory from `insertkit train`")] = None,
+    protocol: Annotated[str, typer.Option(help="error-added or moving-hole")] = "error-added",
+    controller: Annotated[str, typer.Option(help="lfd (DMP alone) or lfd+sl (with the learned correction)")] = "lfd+sl",
+    trials: Annotated[int, typer.Option(help="number of insertion trials")] = 50,
+    seed: Annotated[int | None, typer.Option(help="master seed (default: config seed)")] = None,
+    workers: Annotated[int | None, typer.Option(help="worker processes (default: all cores)")] = None,
+    json_path: Annotated[Path | None, typer.Option("--json", help="write the results here")] = None,
+    config: ConfigOption = None,
+) -> None:
+    """Run an insertion protocol of the paper's Table II and report the success rate."""
+    cfg = get_config(config)
+    w = workers or os.cpu_count() or 1
+    _check_inputs(model, skill, protocol, controller, trials, w)
+    doc = evaluate_run(
+        cfg, model=model, skill=skill, protocol=protocol, controller=controller,
+        trials=trials, seed=cfg.seed if seed is None else seed, workers=w,
+    )
+    lo, hi = doc["success_rate_ci95"]
+    typer.echo(
+        f"{protocol} / {controller}: {doc['successes']}/{doc['trials']} inserted "
+        f"({100 * doc['success_rate']:.1f}%, 95% CI {100 * lo:.1f}-{100 * hi:.1f}%); "
+        f"attempts mean {doc['attempts']['mean']:.2f} max {doc['attempts']['max']}; "
+        f"robot time median {doc['robot_time_s']['median']:.1f} s; max |F| {doc['max_force_n']:.1f} N"
+    )
+    if doc["reasons"]:
+        typer.echo("outcomes: " + ", ".join(f"{k} {v}" for k, v in doc["reasons"].items()))
+    if json_path is not None:
+        json_path.parent.mkdir(parents=True, exist_ok=True)
+        json_path.write_text(json.dumps(doc, indent=2) + "\n")
+        typer.echo(f"wrote {json_path}")

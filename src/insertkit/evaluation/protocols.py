@@ -1,0 +1,233 @@
+"""The paper's Table II protocols: insertion trials with a camera's error on the hole.
+
+``error-added``: the hole stays at its nominal position (where the model was trained);
+the goal estimate has a uniform error in [-R, R]^2.
+``moving-hole``: the hole (the whole plate) is placed at a random position in a
+12 cm x 10 cm region around the nominal one (Fig. 7), the camera's error is biased,
+and the model trained at the nominal position is used unchanged.
+
+Each trial's randomness (hole position, camera error, sensor noise) derives from
+``SeedSequence(seed, spawn_key=(protocol_id, trial))`` only, so results do not depend
+on the number of worker processes.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from insertkit.config import Config
+from insertkit.control.insertion import insert
+from insertkit.evaluation.camera import PROTOCOLS, Camera
+
+__all__ = ["CONTROLLERS", "TrialOutcome", "run_protocol", "run_trial", "summarize", "wilson_interval"]
+
+CONTROLLERS = ("lfd", "lfd+sl")
+_PROTOCOL_ID = {"error-added": 1, "moving-hole": 2}
+
+
+def wilson_interval(successes: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
+    """95% Wilson score interval of a binomial proportion."""
+    if n == 0:
+        return (0.0, 1.0)
+    p = successes / n
+    den = 1 + z * z / n
+    centre = (p + z * z / (2 * n)) / den
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
+    return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+@dataclass(frozen=True)
+class TrialOutcome:
+    """One insertion trial, JSON-ready."""
+
+    trial: int
+    success: bool
+    reason: str
+    attempts: int
+    robot_time_s: float
+    max_force_n: float
+    hole_xy_m: list[float]
+    estimate_error_m: list[float]
+    attempt_log: list[dict]
+
+    def as_dict(self) -> dict[str, Any]:
+        return dict(self.__dict__)
+
+
+def _trial_rng(seed: int, protocol: str, trial: int) -> tuple[np.random.Generator, int]:
+    ss = np.random.SeedSequence(seed, spawn_key=(_PROTOCOL_ID[protocol], trial))
+    rng = np.random.default_rng(ss)
+    sensor_seed = int(ss.generate_state(1)[0])
+    return rng, sensor_seed
+
+
+def run_trial(
+    config: Config,
+    *,
+    model: Any,
+    skill: Any,
+    protocol: str,
+    controller: str,
+    seed: int,
+    trial: int,
+    robot_factory: Callable[[Config, int], Any] | None = None,
+) -> TrialOutcome:
+    """Run one insertion trial on the simulated robot (or ``robot_factory(config, seed)``)."""
+    if protocol not in PROTOCOLS:
+        raise ValueError(f"unknown protocol {protocol!r}; allowed: {PROTOCOLS}")
+    if controller not in CONTROLLERS:
+        raise ValueError(f"unknown controller {controller!r}; allowed: {CONTROLLERS}")
+    rng, sensor_seed = _trial_rng(seed, protocol, trial)
+    nominal = np.asarray(config.geometry.hole_xy_m, dtype=float)
+    if protocol == "moving-hole":
+        w, h = config.camera.region_m
+        hole = nominal + rng.uniform([-w / 2, -h / 2], [w / 2, h / 2])
+    else:
+        hole = nominal.copy()
+    estimate = Camera(config, protocol).estimate(hole, rng)  # type: ignore[arg-type]
+    if robot_factory is None:
+        from insertkit.sim import MujocoRobot
+
+        robot = MujocoRobot(config, seed=sensor_seed)
+    else:
+        robot = robot_factory(config, sensor_seed)
+    robot.reset(config.demo.start_position_m, hole_xy=hole)
+    goal_z = float(skill.goal_[2]) if skill is not None else -config.descent.insert_depth_m
+    res = insert(
+        robot,
+        config,
+        goal_estimate=[estimate[0], estimate[1], goal_z],
+        skill=skill,
+        model=model if controller == "lfd+sl" else None,
+        controller=controller,  # type: ignore[arg-type]
+    )
+    robot.close()
+    return TrialOutcome(
+        trial=trial,
+        success=res.success,
+        reason=res.reason,
+        attempts=res.n_attempts,
+        robot_time_s=res.robot_time_s,
+        max_force_n=res.max_force_n,
+        hole_xy_m=[float(v) for v in hole],
+        estimate_error_m=[float(v) for v in estimate - hole],
+        attempt_log=[a.as_dict() for a in res.attempts],
+    )
+
+
+def summarize(outcomes: list[TrialOutcome], *, protocol: str, controller: str, seed: int) -> dict[str, Any]:
+    """The JSON summary of a protocol run (public contract; see README)."""
+    n = len(outcomes)
+    k = sum(o.success for o in outcomes)
+    att = np.array([o.attempts for o in outcomes], dtype=float)
+    rt = np.array([o.robot_time_s for o in outcomes], dtype=float)
+    lo, hi = wilson_interval(k, n)
+    return {
+        "protocol": protocol,
+        "controller": controller,
+        "seed": seed,
+        "successes": int(k),
+        "trials": int(n),
+        "success_rate": k / n if n else 0.0,
+        "success_rate_ci95": [lo, hi],
+        "attempts": {"mean": float(att.mean()) if n else 0.0, "max": int(att.max()) if n else 0},
+        "robot_time_s": {"median": float(np.median(rt)) if n else 0.0, "max": float(rt.max()) if n else 0.0},
+        "max_force_n": float(max((o.max_force_n for o in outcomes), default=0.0)),
+        "failures": [
+            {"trial": o.trial, "reason": o.reason, "attempts": o.attempts, "estimate_error_m": o.estimate_error_m}
+            for o in outcomes
+            if not o.success
+        ],
+        "reasons": {r: sum(o.reason == r for o in outcomes) for r in sorted({o.reason for o in outcomes})},
+        "per_trial": [o.as_dict() for o in outcomes],
+    }
+
+
+# Worker-process state: the model and skill are loaded once per worker from files.
+_WORKER: dict[str, Any] = {}
+
+
+def _init_worker(config_toml: str, model_dir: str | None, skill_path: str | None) -> None:
+    import tomllib
+
+    from insertkit.config import validate_config
+
+    _WORKER["config"] = validate_config(tomllib.loads(config_toml))
+    _WORKER["model"] = _load_model(model_dir)
+    _WORKER["skill"] = _load_skill(skill_path)
+
+
+def _load_model(model_dir: str | os.PathLike | None) -> Any:
+    if model_dir is None:
+        return None
+    from insertkit.learning.models import MisalignmentModel
+
+    return MisalignmentModel.load(model_dir)
+
+
+def _load_skill(skill_path: str | os.PathLike | None) -> Any:
+    if skill_path is None:
+        return None
+    from insertkit.control.dmp import CartesianDMP
+
+    return CartesianDMP.load(skill_path)
+
+
+def _worker_trial(args: tuple[str, str, int, int]) -> TrialOutcome:
+    protocol, controller, seed, trial = args
+    return run_trial(
+        _WORKER["config"],
+        model=_WORKER["model"],
+        skill=_WORKER["skill"],
+        protocol=protocol,
+        controller=controller,
+        seed=seed,
+        trial=trial,
+    )
+
+
+def run_protocol(
+    config: Config,
+    *,
+    model_dir: str | Path | None,
+    skill_path: str | Path | None,
+    protocol: str,
+    controller: str,
+    trials: int,
+    seed: int,
+    workers: int = 1,
+    progress: Callable[[TrialOutcome], None] | None = None,
+) -> dict[str, Any]:
+    """Run ``trials`` insertion trials and return :func:`summarize`'s document.
+
+    Models and skills are passed as paths so that each worker process loads (and
+    verifies) them itself; ``progress`` is called once per finished trial.
+    """
+    if controller == "lfd+sl" and model_dir is None:
+        raise ValueError("controller 'lfd+sl' needs --model")
+    jobs = [(protocol, controller, seed, i) for i in range(trials)]
+    init = (config.to_toml(), None if model_dir is None else str(model_dir), None if skill_path is None else str(skill_path))
+    outcomes: list[TrialOutcome] = []
+    if workers <= 1:
+        _init_worker(*init)
+        for job in jobs:
+            o = _worker_trial(job)
+            outcomes.append(o)
+            if progress:
+                progress(o)
+    else:
+        with ProcessPoolExecutor(max_workers=workers, initializer=_init_worker, initargs=init) as pool:
+            for o in pool.map(_worker_trial, jobs, chunksize=1):
+                outcomes.append(o)
+                if progress:
+                    progress(o)
+    outcomes.sort(key=lambda o: o.trial)
+    return summarize(outcomes, protocol=protocol, controller=controller, seed=seed)
