@@ -96,3 +96,32 @@ def test_axis_mask():
     assert axis_mask(["z", "rx"]).tolist() == [False, False, True, True, False, False]
     with pytest.raises(ValueError):
         axis_mask(["w"])
+
+
+# --- property tests (issue 6): finite in, finite and bounded out -------------------------
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+finite = st.floats(min_value=-1e6, max_value=1e6, allow_nan=False, allow_infinity=False)
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    gamma=st.floats(min_value=1e-3, max_value=0.999),
+    gain=st.floats(min_value=1e-9, max_value=1e-2),
+    wrenches=st.lists(st.lists(finite, min_size=6, max_size=6), min_size=1, max_size=60),
+    steps=st.lists(st.floats(min_value=-1e-3, max_value=1e-3), min_size=1, max_size=60),
+)
+def test_command_stays_finite_and_per_tick_change_bounded(gamma, gain, wrenches, steps):
+    bound = 2e-4
+    ctrl = AccommodationController(gamma=gamma, gain=gain, axes=("x", "y", "z", "rx", "ry", "rz"), max_correction_per_tick=bound)
+    xr = np.zeros(6)
+    ctrl.reset(xr)
+    prev = xr.copy()
+    for k, w in enumerate(wrenches):
+        dxr = steps[k % len(steps)]
+        xr = xr + dxr
+        out = ctrl.update(xr, np.array(w))
+        assert np.all(np.isfinite(out))
+        assert np.all(np.abs(out - prev - dxr) <= bound * (1 + 1e-9))
+        prev = out

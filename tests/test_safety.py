@@ -57,3 +57,34 @@ def test_drift_check():
 def test_force_limit_is_configurable():
     sup = SafetySupervisor(SafetyConfig(force_limit_n=10.0))
     assert sup.check(state(1, wrench=(0, 0, 11.0, 0, 0, 0))) == "force_limit"
+
+
+# --- property test (issue 6): after any fault, nothing passes until reset -----------------
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+reading = st.fixed_dictionaries(
+    {
+        "fz": st.one_of(st.floats(min_value=-50, max_value=50), st.just(float("nan")), st.just(float("inf"))),
+        "advance": st.booleans(),
+        "health": st.sampled_from([Health.OK, Health.OK, Health.OK, Health.SATURATED, Health.SENSOR_FAULT]),
+    }
+)
+
+
+@settings(max_examples=300, deadline=None)
+@given(seq=st.lists(reading, min_size=1, max_size=80))
+def test_no_command_passes_after_a_fault_until_reset(seq):
+    sup = SafetySupervisor(SafetyConfig(stale_ticks=3))
+    n, faulted_at = 0, None
+    for k, r in enumerate(seq):
+        n += 1 if r["advance"] else 0
+        verdict = sup.check(state(n, wrench=(0, 0, r["fz"], 0, 0, 0), health=r["health"]))
+        if faulted_at is None and verdict is not None:
+            faulted_at = k
+        if faulted_at is not None:
+            assert verdict is not None and not sup.allows_motion
+        else:
+            assert sup.allows_motion
+    sup.reset()
+    assert sup.allows_motion
