@@ -89,6 +89,9 @@ class SensorConfig(_Section):
     bias_torque_nm: tuple[FiniteFloat, FiniteFloat, FiniteFloat] = (0.004, -0.003, 0.001)
     range_force_n: PositiveFloat = Field(290.0, description="saturation, per force axis")
     range_torque_nm: PositiveFloat = Field(10.0, description="saturation, per torque axis")
+    tare_samples: Annotated[int, Field(ge=1, le=1000)] = Field(
+        8, description="ticks averaged by tare (the latest raw readings)"
+    )
 
 
 class RobotConfig(_Section):
@@ -120,6 +123,12 @@ class ContactConfig(_Section):
     friction: NonNegFloat = 0.3
     friction_slip_m_s: PositiveFloat = Field(1e-4, description="regularisation of Coulomb friction")
     max_penetration_m: PositiveFloat = Field(1e-3, description="foundation layer depth (force cap)")
+    quadrature_sectors: Annotated[int, Field(ge=16, le=4096)] = Field(
+        360, description="angular sectors of the general (tilt/chamfer) foundation quadrature"
+    )
+    path: Literal["auto", "general"] = Field(
+        "auto", description="auto: closed-form crescent when rotation is locked and unchamfered"
+    )
 
 
 class SimConfig(_Section):
@@ -127,6 +136,9 @@ class SimConfig(_Section):
 
     substeps: Annotated[int, Field(ge=1, le=64)] = 4
     solver_iterations: Annotated[int, Field(ge=1, le=1000)] = 50
+    wall_segments: Annotated[int, Field(ge=8, le=512)] = Field(
+        48, description="boxes in the ring that forms the hole's bore"
+    )
     contact: ContactConfig = ContactConfig()
 
 

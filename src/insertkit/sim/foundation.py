@@ -1,0 +1,498 @@
+"""Elastic-foundation (Winkler) contact of the peg's bottom face on the plate top.
+
+Why not MuJoCo's own contacts
+-----------------------------
+For a rotationally stiff, flat peg resting on a flat rim the pressure is uniform over
+the contact *crescent* (the peg disc minus the hole disc), so the moment about the peg
+axis at the tip is ``M = r_c x F``, with ``r_c`` the crescent centroid. MuJoCo splits the
+load of a flat face over its contact points by solver regularisation, so the moment it
+produces depends on where the collision code puts its points and on solver options
+(DESIGN.md: a false sign flip near 13 mm). Here the plate's top surface is therefore not a
+MuJoCo geom at all: its contact with the peg face is this explicit elastic foundation,
+applied to the peg body as an external wrench (``xfrc_applied``) between ``mj_step1`` and
+``mj_step2`` of every physics step (a one-step lag went unstable in the prototype).
+MuJoCo keeps only the hole walls, whose top lies ``max_penetration_m`` below the layer.
+
+The contact law (units SI)
+--------------------------
+A bed of independent springs and dampers (Winkler foundation) of modulus ``k``
+(N/m^3, pressure per metre of penetration) and damping ``c`` (N*s/m^3)::
+
+    p = k * min(delta, delta_max) + c * d(delta)/dt      where delta > 0,  p >= 0
+
+with ``delta`` the penetration of a point of the peg's bottom surface below the plate
+surface (the damping term is dropped where ``delta`` is beyond the cap ``delta_max``:
+the layer is "bottomed out" and the walls' tops below it take over). The normal force
+on a surface element dA is ``p dA`` along the plate surface normal; friction is
+regularised Coulomb::
+
+    dF_t = -mu * p dA * v_t / max(|v_t|, v_slip_eff)
+
+``v_slip_eff = max(v_slip, mu * F_n * dt / (alpha * m))`` (``alpha`` = 0.5): the explicit
+viscous slope of regularised friction must stay below the stability limit of the
+integrator for the moving mass ``m``, otherwise friction chatters at the timestep (with the
+default 1e-4 m/s and 9 N the raw slope is ~22x too steep for 1.1 kg at 1/1120 s). Steady
+states carry no friction either way (the regularised law has no stiction memory).
+
+Parameters (ContactConfig) and why
+----------------------------------
+* ``k = 1e10 N/m^3``: at 9 N on a crescent of a few hundred mm^2 the peg sinks 0.03-0.15
+  mm; k = 1e11 went unstable at the default timestep (the normal mode
+  ``omega = sqrt(k A / m)`` must satisfy ``(omega dt)^2 + 2 c A dt / m < 4`` for
+  semi-implicit Euler with an explicit force; :func:`stability_margin` checks it).
+* ``c = 2e6 N*s/m^3``: a light damping ratio (~0.1) of the stiff contact mode, enough
+  to kill ringing within a few ms on top of the controller's damping.
+* ``delta_max = 1 mm``: the layer depth; the hole walls (MuJoCo boxes) start below it.
+* ``mu = 0.3``, ``v_slip = 1e-4 m/s``: steel on aluminium, a slip speed far below the
+  approach speeds (mm/s to cm/s).
+The penetration is a simulation artefact: it is largest at small crescents (0.15 mm at
+|d| = 1.5 mm, 0.55 mm at 1.2 mm) and the moment stays right because the pressure is uniform.
+
+Two code paths
+--------------
+(a) :meth:`ElasticFoundation.wrench_flat`: rotation locked, no chamfers. The penetration
+    is uniform over the face, so force and moment need only the crescent's area and
+    centroid: ``disc(a)`` minus its circle-circle intersection (lens) with ``disc(b)``, in
+    closed form (:func:`crescent_area_centroid`). Pure scalar math, a few microseconds.
+(b) :meth:`ElasticFoundation.wrench_general`: a tilted peg (finite rotational stiffness)
+    and 45-degree chamfers on the hole and/or the peg. Quadrature over a precomputed
+    polar grid of the peg's bottom surface: ``n_sectors`` angular sectors; along each
+    sector's ray the radial integral is split at the circle crossings (hole edge, chamfer
+    edges) and at the start of the peg chamfer, and each piece gets 2-point
+    Gauss-Legendre nodes (exact for the flat face, where the integrand is polynomial in
+    the radius). Surfaces:
+
+    * flat face of the peg on the plate top (``r_h >= b + c_h``): ``delta = -z``, normal +z;
+    * flat face of the peg (its sharp edge) on the hole chamfer, a 45-degree cone
+      ``r_h - z = b + c_h`` (for ``b - delta_max <= r_h < b + c_h``, above the walls):
+      ``delta = (r_h - z - b - c_h) / sqrt(2)``, force along the cone normal
+      ``(-r_h_hat + z_hat) / sqrt(2)``;
+    * the peg chamfer (a 45-degree cone on the peg) against the plate (its rim edge):
+      springs normal to the peg cone, ``delta`` = the distance along the cone's inward
+      normal to leave the plate solid (top plane, bore or hole chamfer), force along that
+      normal, on the cone's true area (``sqrt(2)`` times the projected area).
+
+    For the flat, untilted, unchamfered case (b) reproduces (a) to quadrature accuracy
+    (tested).
+
+Frames: all positions, forces and moments are in the world (base) frame; moments are
+about the TCP (the centre of the peg's bottom face) unless a name says otherwise. The
+hole centre ``(hx, hy)`` lies in the plane z = 0 (the plate top).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from insertkit.config import Config
+from insertkit.errors import ConfigError
+
+_SQRT1_2 = math.sqrt(0.5)
+_FRICTION_ALPHA = 0.5  # explicit friction slope <= alpha * m / dt (see module docstring)
+
+
+# --------------------------------------------------------------------------- geometry
+def lens_area_moment(d: float, r1: float, r2: float) -> tuple[float, float]:
+    """Area of the intersection of two discs and its first moment about disc 1's centre.
+
+    Disc 1 (radius ``r1``) is centred at the origin, disc 2 (radius ``r2``) at distance
+    ``d >= 0`` along the unit vector ``s``. The lens is the union of the segment of disc 1
+    beyond the radical chord (at ``x1 = (d^2 + r1^2 - r2^2) / (2 d)`` from centre 1) and the
+    segment of disc 2 on the near side (at ``x2 = d - x1`` from centre 2). Both segments have
+    first moment ``(2/3) h^3`` about their own centres (``h`` the half chord), so the lens's
+    first moment about centre 1 along ``s`` is ``S = A_seg2 * d``.
+
+    Returns:
+        ``(A, S)``: lens area (m^2) and first moment along ``s`` (m^3); centroid ``S / A``.
+    """
+    if d >= r1 + r2:
+        return 0.0, 0.0
+    if d <= abs(r1 - r2):
+        if r1 <= r2:  # disc 1 inside disc 2
+            return math.pi * r1 * r1, 0.0
+        a2 = math.pi * r2 * r2  # disc 2 inside disc 1
+        return a2, a2 * d
+    x1 = (d * d + r1 * r1 - r2 * r2) / (2.0 * d)
+    x2 = d - x1
+    h = math.sqrt(max(r1 * r1 - x1 * x1, 0.0))
+    c1 = max(-1.0, min(1.0, x1 / r1))
+    c2 = max(-1.0, min(1.0, x2 / r2))
+    seg1 = r1 * r1 * math.acos(c1) - x1 * h
+    seg2 = r2 * r2 * math.acos(c2) - x2 * h
+    return seg1 + seg2, seg2 * d
+
+
+def crescent_area_centroid(
+    dx: float, dy: float, peg_radius: float, hole_radius: float
+) -> tuple[float, float, float]:
+    """Area and centroid of the crescent ``disc(peg) minus disc(hole)``.
+
+    Args:
+        dx, dy: peg axis position minus hole centre (m).
+        peg_radius, hole_radius: a, b (m).
+
+    Returns:
+        ``(A, cx, cy)``: crescent area (m^2) and its centroid relative to the peg axis (m).
+        With the lens of :func:`lens_area_moment` (disc 1 = peg, disc 2 = hole, ``s`` from
+        the peg towards the hole), ``A = pi a^2 - A_lens`` and ``r_c = A_seg2 d_vec / A``:
+        the centroid lies on the far side of the peg from the hole. A zero area (peg
+        entirely over the hole) returns a zero centroid.
+    """
+    d = math.hypot(dx, dy)
+    a2 = math.pi * peg_radius * peg_radius
+    if d == 0.0:
+        area = a2 - math.pi * min(peg_radius, hole_radius) ** 2
+        return max(area, 0.0), 0.0, 0.0
+    lens, moment = lens_area_moment(d, peg_radius, hole_radius)
+    area = a2 - lens
+    if area <= 1e-18 * a2:
+        return 0.0, 0.0, 0.0
+    # first moment of the crescent about the peg axis is -moment along s = -d_vec/d
+    scale = moment / (d * area)
+    return area, scale * dx, scale * dy
+
+
+def crescent_reference_moment(
+    d_xy: ArrayLike, peg_radius: float, hole_radius: float, fz: float
+) -> NDArray[np.float64]:
+    """Contact-mechanics reference moment of a uniformly loaded crescent.
+
+    A rotationally stiff flat peg on a flat rim carries uniform pressure over the crescent
+    (peg disc minus hole disc), so the resultant ``F = (0, 0, fz)`` acts at the crescent
+    centroid ``r_c`` and the moment about the peg axis at the tip is ``M = r_c x F =
+    (r_cy fz, -r_cx fz, 0)``.
+
+    Args:
+        d_xy: (2,) peg position minus hole position (m).
+        peg_radius, hole_radius: (m).
+        fz: normal force on the peg (N), > 0 when the plate pushes up.
+
+    Returns:
+        (3,) ``[Mx, My, Mz]`` (N*m) about the tip, base frame. E.g. dx = 4 mm, fz = 8.93 N:
+        My = -61.4 mN*m.
+    """
+    dx, dy = (float(v) for v in np.asarray(d_xy, dtype=float).reshape(2))
+    _, cx, cy = crescent_area_centroid(dx, dy, peg_radius, hole_radius)
+    return np.array([cy * fz, -cx * fz, 0.0])
+
+
+def _circle_crossings(
+    ex: float, ey: float, vx: NDArray, vy: NDArray, radius: float, rho_max: float
+) -> tuple[NDArray, NDArray]:
+    """Parameters rho in [0, rho_max] where the ray ``e + rho v`` crosses a circle (both roots,
+    clipped; no crossing gives 0, 0)."""
+    vv = vx * vx + vy * vy
+    ev = ex * vx + ey * vy
+    ee = ex * ex + ey * ey - radius * radius
+    disc = ev * ev - vv * ee
+    ok = disc > 0
+    s = np.sqrt(np.where(ok, disc, 0.0))
+    r0 = np.where(ok, (-ev - s) / vv, 0.0)
+    r1 = np.where(ok, (-ev + s) / vv, 0.0)
+    return np.clip(r0, 0.0, rho_max), np.clip(r1, 0.0, rho_max)
+
+
+# --------------------------------------------------------------------------- the model
+@dataclass(frozen=True, slots=True)
+class FoundationParams:
+    """Geometry and material of the foundation contact (SI units).
+
+    Attributes:
+        peg_radius: a (m). hole_radius: b (m).
+        modulus: k (N/m^3). damping: c (N*s/m^3).
+        friction: mu. slip_speed: v_slip (m/s). max_penetration: delta_max (m).
+        hole_chamfer: c_h, 45-degree chamfer width on the hole edge (m).
+        peg_chamfer: c_p, 45-degree chamfer width on the peg edge (m).
+        timestep: physics step dt (s). moving_mass: m, translational mass at the tip (kg).
+        n_sectors: angular sectors of the general-path quadrature.
+    """
+
+    peg_radius: float
+    hole_radius: float
+    modulus: float = 1e10
+    damping: float = 2e6
+    friction: float = 0.3
+    slip_speed: float = 1e-4
+    max_penetration: float = 1e-3
+    hole_chamfer: float = 0.0
+    peg_chamfer: float = 0.0
+    timestep: float = 1.0 / 1120.0
+    moving_mass: float = 1.1
+    n_sectors: int = 360
+
+    @classmethod
+    def from_config(cls, config: Config) -> FoundationParams:
+        """Parameters from ``config.geometry``, ``config.sim.contact`` and the robot's timestep."""
+        g, c, r = config.geometry, config.sim.contact, config.robot
+        return cls(
+            peg_radius=g.peg_radius_m,
+            hole_radius=g.hole_radius_m,
+            modulus=c.foundation_modulus_n_per_m3,
+            damping=c.foundation_damping_n_s_per_m3,
+            friction=c.friction,
+            slip_speed=c.friction_slip_m_s,
+            max_penetration=c.max_penetration_m,
+            hole_chamfer=g.hole_chamfer_m,
+            peg_chamfer=g.peg_chamfer_m,
+            timestep=r.control_period_s / config.sim.substeps,
+            moving_mass=r.mass_kg + r.tool_mass_kg,
+            n_sectors=c.quadrature_sectors,
+        )
+
+    @property
+    def wall_top_depth(self) -> float:
+        """Depth below z = 0 of the top of the hole walls (MuJoCo geoms) (m)."""
+        return self.hole_chamfer + self.max_penetration
+
+
+def stability_margin(params: FoundationParams) -> float:
+    """``(omega dt)^2 + 2 c A dt / m`` for the full peg face; the normal mode is stable below 4.
+
+    Semi-implicit Euler with an explicit spring-damper force (stiffness ``k A``, damping ``c A``
+    for the whole face area ``A = pi a^2``) on the moving mass ``m``.
+    """
+    area = math.pi * params.peg_radius**2
+    dt, m = params.timestep, params.moving_mass
+    return params.modulus * area * dt * dt / m + 2.0 * params.damping * area * dt / m
+
+
+class ElasticFoundation:
+    """Winkler contact of the peg's bottom surface on the plate top (see the module docstring).
+
+    Args:
+        params: geometry and material.
+
+    Raises:
+        ConfigError: the foundation's normal mode is unstable at this timestep.
+    """
+
+    def __init__(self, params: FoundationParams) -> None:
+        self.params = params
+        margin = stability_margin(params)
+        if margin >= 3.6:  # keep 10% below the limit of 4
+            raise ConfigError(
+                "sim.contact.foundation_modulus_n_per_m3 / sim.substeps: the elastic foundation is "
+                f"unstable at timestep {params.timestep:.3g} s (margin {margin:.2f}, must be < 3.6); "
+                "increase sim.substeps or lower the modulus/damping"
+            )
+        p = params
+        self._a = p.peg_radius
+        self._b = p.hole_radius
+        self._a2pi = math.pi * p.peg_radius**2
+        self._k = p.modulus
+        self._c = p.damping
+        self._mu = p.friction
+        self._dmax = p.max_penetration
+        self._fric_cap = _FRICTION_ALPHA * p.moving_mass / p.timestep  # N*s/m
+        self._vs = p.slip_speed
+        self._build_grid()
+        #: last normal force (N) and contact area (m^2) of either path, for diagnostics
+        self.last_normal_force = 0.0
+        self.last_area = 0.0
+
+    # ------------------------------------------------------------------ (a) fast path
+    def wrench_flat(
+        self,
+        x: float,
+        y: float,
+        z: float,
+        vx: float,
+        vy: float,
+        vz: float,
+        hx: float,
+        hy: float,
+    ) -> tuple[float, float, float, float, float, float]:
+        """Foundation wrench on an untilted flat peg face (rotation locked, no chamfers).
+
+        Args:
+            x, y, z: tip (face centre) position (m), world.
+            vx, vy, vz: tip velocity (m/s), world (every face point has it: no rotation).
+            hx, hy: hole centre (m).
+
+        Returns:
+            ``(Fx, Fy, Fz, Mx, My, Mz)``: force (N) and moment about the tip (N*m), world.
+            ``Fz = A p`` with ``p = k min(delta, delta_max) + c d(delta)/dt``, ``delta = -z``,
+            ``A`` the crescent area; the normal force and the friction act at the crescent
+            centroid ``r_c`` in the face plane, so ``M = r_c x F``.
+        """
+        delta = -z
+        if delta <= 0.0:
+            self.last_normal_force = 0.0
+            self.last_area = 0.0
+            return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+        area, cx, cy = crescent_area_centroid(x - hx, y - hy, self._a, self._b)
+        if delta >= self._dmax:
+            p = self._k * self._dmax
+        else:
+            p = self._k * delta - self._c * vz
+        if p <= 0.0 or area == 0.0:
+            self.last_normal_force = 0.0
+            self.last_area = area
+            return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+        fz = p * area
+        speed = math.hypot(vx, vy)
+        # regularised Coulomb friction, slope capped for explicit stability
+        vs = max(self._vs, self._mu * fz / self._fric_cap)
+        g = -self._mu * fz / max(speed, vs)
+        fx = g * vx
+        fy = g * vy
+        self.last_normal_force = fz
+        self.last_area = area
+        # M = r_c x F with r_c = (cx, cy, 0)
+        return fx, fy, fz, cy * fz, -cx * fz, cx * fy - cy * fx
+
+    # ------------------------------------------------------------------ (b) general path
+    def _build_grid(self) -> None:
+        p = self.params
+        n = int(p.n_sectors)
+        phi = (np.arange(n) + 0.5) * (2.0 * math.pi / n)
+        self._dphi = 2.0 * math.pi / n
+        self._u_local = np.stack([np.cos(phi), np.sin(phi), np.zeros(n)], axis=1)  # (n, 3)
+        # inward normal of the peg chamfer cone, peg frame: (-rho_hat + z_hat)/sqrt(2)
+        self._w_local = np.stack([-np.cos(phi), -np.sin(phi), np.ones(n)], axis=1) * _SQRT1_2
+        g = 1.0 / math.sqrt(3.0)
+        self._gauss_t = np.array([0.5 - 0.5 * g, 0.5 + 0.5 * g])
+        self._gauss_w = np.array([0.5, 0.5])
+        self._face_radius = p.peg_radius - p.peg_chamfer
+        radii = [p.hole_radius]
+        if p.hole_chamfer > 0:
+            radii += [p.hole_radius + p.hole_chamfer, p.hole_radius - p.max_penetration]
+        self._radii = radii
+
+    def wrench_general(
+        self,
+        tip: ArrayLike,
+        rot: ArrayLike,
+        v_tip: ArrayLike,
+        omega: ArrayLike,
+        hole_xy: ArrayLike,
+    ) -> NDArray[np.float64]:
+        """Foundation wrench on a possibly tilted, possibly chamfered peg, by quadrature.
+
+        Args:
+            tip: (3,) tip (bottom-face centre) position (m), world.
+            rot: (3, 3) peg orientation (peg frame -> world); the peg axis is its z column.
+            v_tip: (3,) velocity of the tip point (m/s), world.
+            omega: (3,) angular velocity of the peg (rad/s), world.
+            hole_xy: (2,) hole centre (m).
+
+        Returns:
+            (6,) ``[Fx, Fy, Fz, Mx, My, Mz]``: force (N) and moment about the tip (N*m), world.
+        """
+        p = self.params
+        tip = np.asarray(tip, dtype=float)
+        rot = np.asarray(rot, dtype=float).reshape(3, 3)
+        v_tip = np.asarray(v_tip, dtype=float)
+        omega = np.asarray(omega, dtype=float)
+        hx, hy = float(hole_xy[0]), float(hole_xy[1])  # type: ignore[index]
+        a, b, ch, dmax = p.peg_radius, p.hole_radius, p.hole_chamfer, p.max_penetration
+        u = self._u_local @ rot.T  # (n, 3) world ray directions in the face plane
+        axis = rot[:, 2]
+        ex, ey = tip[0] - hx, tip[1] - hy
+        # radial break points along each ray: 0, circle crossings, chamfer start, a
+        cols = [np.zeros(len(u)), np.full(len(u), a)]
+        for radius in self._radii:
+            r0, r1 = _circle_crossings(ex, ey, u[:, 0], u[:, 1], radius, a)
+            cols += [r0, r1]
+        if p.peg_chamfer > 0:
+            cols.append(np.full(len(u), self._face_radius))
+        bp = np.sort(np.stack(cols, axis=1), axis=1)  # (n, m)
+        lo, hi = bp[:, :-1], bp[:, 1:]
+        length = hi - lo  # (n, m-1)
+        rho = lo[..., None] + length[..., None] * self._gauss_t  # (n, m-1, g)
+        wq = length[..., None] * self._gauss_w  # radial weights
+        shape = rho.shape
+        rho = rho.reshape(shape[0], -1)  # (n, q)
+        wq = wq.reshape(shape[0], -1)
+        on_chamfer = rho > self._face_radius if p.peg_chamfer > 0 else np.zeros(rho.shape, bool)
+        height = np.where(on_chamfer, rho - self._face_radius, 0.0)
+        # point offsets from the tip, world: rho u + h axis
+        off = rho[..., None] * u[:, None, :] + height[..., None] * axis  # (n, q, 3)
+        pos_z = tip[2] + off[..., 2]
+        px = ex + off[..., 0]
+        py = ey + off[..., 1]
+        r_h = np.sqrt(px * px + py * py)
+        inv_r = 1.0 / np.maximum(r_h, 1e-12)
+        rhx, rhy = px * inv_r, py * inv_r
+        da = rho * wq * self._dphi * np.where(on_chamfer, math.sqrt(2.0), 1.0)
+        # --- penetration and direction
+        nx = np.zeros_like(rho)
+        ny = np.zeros_like(rho)
+        nz = np.ones_like(rho)
+        delta = np.zeros_like(rho)
+        face = ~on_chamfer
+        top = face & (r_h >= b + ch)
+        delta = np.where(top, -pos_z, delta)
+        above_walls = pos_z >= -(ch + dmax)
+        if ch > 0:
+            cone = face & (r_h < b + ch) & (r_h >= b - dmax) & above_walls
+            dc = (r_h - pos_z - b - ch) * _SQRT1_2
+            delta = np.where(cone, dc, delta)
+            nx = np.where(cone, -rhx * _SQRT1_2, nx)
+            ny = np.where(cone, -rhy * _SQRT1_2, ny)
+            nz = np.where(cone, _SQRT1_2, nz)
+        if p.peg_chamfer > 0:
+            w = self._w_local @ rot.T  # (n, 3) inward cone normal per sector
+            wx = np.broadcast_to(w[:, None, 0], rho.shape)
+            wy = np.broadcast_to(w[:, None, 1], rho.shape)
+            wz = np.broadcast_to(w[:, None, 2], rho.shape)
+            rate_r = wx * rhx + wy * rhy
+            inf = np.inf
+            t_top = np.where(wz > 1e-9, -pos_z / np.maximum(wz, 1e-9), inf)
+            t_bore = np.where(rate_r < -1e-9, (r_h - b) / np.maximum(-rate_r, 1e-9), inf)
+            inside = on_chamfer & (pos_z < 0) & (r_h > b) & above_walls
+            t = np.minimum(t_top, t_bore)
+            if ch > 0:
+                gcone = r_h - pos_z - b - ch
+                rate_c = rate_r - wz
+                t_cone = np.where(rate_c < -1e-9, gcone / np.maximum(-rate_c, 1e-9), inf)
+                t = np.minimum(t, t_cone)
+                inside &= gcone > 0
+            delta = np.where(inside, t, delta)
+            nx = np.where(on_chamfer, wx, nx)
+            ny = np.where(on_chamfer, wy, ny)
+            nz = np.where(on_chamfer, wz, nz)
+        # --- pressure
+        # point velocities v = v_tip + omega x off
+        vxp = v_tip[0] + omega[1] * off[..., 2] - omega[2] * off[..., 1]
+        vyp = v_tip[1] + omega[2] * off[..., 0] - omega[0] * off[..., 2]
+        vzp = v_tip[2] + omega[0] * off[..., 1] - omega[1] * off[..., 0]
+        vn = vxp * nx + vyp * ny + vzp * nz  # separation speed along the normal
+        capped = delta >= dmax
+        press = np.where(capped, self._k * dmax, self._k * delta - self._c * vn)
+        press = np.where(delta > 0, np.maximum(press, 0.0), 0.0)
+        fn = press * da
+        fn_total = float(fn.sum())
+        self.last_normal_force = fn_total
+        self.last_area = float(np.where(delta > 0, da, 0.0).sum())
+        if fn_total == 0.0:
+            return np.zeros(6)
+        # --- friction (regularised Coulomb, slope capped as in the fast path)
+        vtx, vty, vtz = vxp - vn * nx, vyp - vn * ny, vzp - vn * nz
+        speed = np.sqrt(vtx * vtx + vty * vty + vtz * vtz)
+        vs = max(self._vs, self._mu * fn_total / self._fric_cap)
+        gf = -self._mu * fn / np.maximum(speed, vs)
+        fx = fn * nx + gf * vtx
+        fy = fn * ny + gf * vty
+        fz = fn * nz + gf * vtz
+        ox, oy, oz = off[..., 0], off[..., 1], off[..., 2]
+        out = np.empty(6)
+        out[0], out[1], out[2] = fx.sum(), fy.sum(), fz.sum()
+        out[3] = float((oy * fz - oz * fy).sum())
+        out[4] = float((oz * fx - ox * fz).sum())
+        out[5] = float((ox * fy - oy * fx).sum())
+        return out
+
+
+def moment_about(
+    wrench_at_tip: ArrayLike, tip: ArrayLike, point: ArrayLike
+) -> NDArray[np.float64]:
+    """(3,) moment of a wrench given about ``tip`` taken about ``point``:
+    ``M_point = M_tip + (tip - point) x F`` (all world frame)."""
+    w = np.asarray(wrench_at_tip, dtype=float)
+    r = np.asarray(tip, dtype=float) - np.asarray(point, dtype=float)
+    return w[3:6] + np.cross(r, w[:3])

@@ -1,0 +1,329 @@
+"""The simulated robot: a MuJoCo scene behind the :class:`insertkit.robot.Robot` interface.
+
+One :meth:`MujocoRobot.command` is one control tick (``1 / robot.control_rate_hz``): it sets the
+position actuators' targets and advances ``sim.substeps`` physics steps, applying the elastic
+foundation of :mod:`insertkit.sim.foundation` to the peg between ``mj_step1`` and
+``mj_step2`` of every step. The scene is described in :mod:`insertkit.sim.scene`.
+
+The F/T sensor model
+--------------------
+MuJoCo's force/torque sensors on the wrist site report the wrench the parent (the carriage)
+exerts on the child (the peg), in the site frame, torque about the site. At rest that is
+``-(W_contact + W_gravity)``, so the *raw* reading in the interface's convention (the wrench
+acting on the peg from the world, Fz > 0 when the plate pushes up) is
+
+    raw = -[F_mj, M_mj] = W_contact + W_tool_weight - W_inertial        (sensor frame)
+
+The measurement adds a constant bias (``sensor.bias_force_n`` / ``bias_torque_nm``) and
+white Gaussian noise (``sensor.noise_force_n`` / ``noise_torque_nm`` per axis, from
+``numpy.random.Generator(seed)``), then saturates at ``sensor.range_*`` (the channel is
+clipped and :attr:`Health.SATURATED` is set). :meth:`MujocoRobot.tare` stores the mean of the
+last ``sensor.tare_samples`` measurements as the zero, so the bias and the tool weight
+vanish; until the first tare the state carries :attr:`Health.NOT_TARED`.
+
+Timing of a state: the wrench (and ``sensor_rotation`` / ``sensor_offset``) is computed in the
+last physics step of the tick, before its integration; ``position`` is the TCP position after
+the tick. They differ by one physics step (0.9 ms at the defaults), as a real sensor's latency.
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from insertkit.config import Config
+from insertkit.errors import ConfigError
+from insertkit.robot import Health, Robot, RobotState
+from insertkit.sim import scene
+from insertkit.sim.foundation import ElasticFoundation, FoundationParams
+
+_NOISE_BLOCK = 2048  # ticks of pre-drawn sensor noise (one draw per block, not per tick)
+_IDENTITY_QUAT = (1.0, 0.0, 0.0, 0.0)
+
+
+def _euler_xyz_from_quat(q: ArrayLike) -> tuple[float, float, float]:
+    """Angles (a, b, c) (rad) with ``R(q) = R_x(a) R_y(b) R_z(c)`` (the wrist hinge chain)."""
+    r = np.zeros(9)
+    mujoco.mju_quat2Mat(r, np.asarray(q, dtype=float))
+    r = r.reshape(3, 3)
+    b = math.asin(max(-1.0, min(1.0, r[0, 2])))
+    a = math.atan2(-r[1, 2], r[2, 2])
+    c = math.atan2(-r[0, 1], r[0, 0])
+    return a, b, c
+
+
+class MujocoRobot(Robot):
+    """The MuJoCo simulation of the arm, the peg, the plate and the wrist F/T sensor.
+
+    Args:
+        config: the full configuration (geometry, sensor, robot, sim sections are used).
+        seed: seed of the sensor noise generator.
+
+    The robot starts at rest with the tip ``descent.hover_height_m`` above the hole centre.
+
+    Attributes:
+        model, data: the MuJoCo model and data (simulation only).
+        foundation: the elastic-foundation contact of the peg face on the plate top.
+    """
+
+    def __init__(self, config: Config, *, seed: int = 0) -> None:
+        self.config = config
+        self.model = scene.build_model(config)
+        self.data = mujoco.MjData(self.model)
+        self.foundation = ElasticFoundation(FoundationParams.from_config(config))
+        g, s = config.geometry, config.sensor
+        self._rotational = config.robot.rotational_stiffness_nm_per_rad is not None
+        self._fast = (
+            not self._rotational
+            and g.hole_chamfer_m == 0.0
+            and g.peg_chamfer_m == 0.0
+            and config.sim.contact.path == "auto"
+        )
+        self._substeps = config.sim.substeps
+        self._period = config.robot.control_period_s
+        m, d = self.model, self.data
+        self._peg = m.body(scene.PEG_BODY).id
+        self._peg_geom = m.geom(scene.PEG_GEOM).id
+        self._ft_site = m.site(scene.FT_SITE).id
+        self._com_height = g.peg_length_m / 2.0
+        # cached views into MuJoCo's arrays (valid for the life of `data`)
+        self._qpos = d.qpos
+        self._qvel = d.qvel
+        self._ctrl = d.ctrl
+        self._xfrc = d.xfrc_applied[self._peg]
+        self._sens = d.sensordata
+        self._vel6 = np.zeros(6)
+        # sensor model
+        self._rng = np.random.default_rng(seed)
+        self._noise_scale = np.array([s.noise_force_n] * 3 + [s.noise_torque_nm] * 3)
+        self._noise = np.zeros((_NOISE_BLOCK, 6))
+        self._noise_i = _NOISE_BLOCK
+        self._bias = np.array(list(s.bias_force_n) + list(s.bias_torque_nm), dtype=float)
+        self._range = np.array([s.range_force_n] * 3 + [s.range_torque_nm] * 3)
+        self._ring = np.zeros((s.tare_samples, 6))
+        self._ring_n = 0
+        self._ring_i = 0
+        self._zero = np.zeros(6)
+        self._tared = False
+        self._meas = np.zeros(6)
+        self._saturated = False
+        self._seq = 0
+        #: last foundation wrench (world, about the tip) and the tip it refers to
+        self._fw = np.zeros(6)
+        self._hx, self._hy = (float(v) for v in g.hole_xy_m)
+        self.reset((self._hx, self._hy, config.descent.hover_height_m))
+
+    # ------------------------------------------------------------------ Robot interface
+    @property
+    def control_period_s(self) -> float:
+        """Control period T (s)."""
+        return self._period
+
+    def read(self) -> RobotState:
+        """The latest state (does not advance time); see the module docstring for its timing."""
+        d = self.data
+        health = Health.OK
+        if not self._tared:
+            health |= Health.NOT_TARED
+        if self._saturated:
+            health |= Health.SATURATED
+        site_pos = d.site_xpos[self._ft_site]
+        tip_x = d.xpos[self._peg]
+        quat = (
+            np.array(d.xquat[self._peg]) if self._rotational else np.array(_IDENTITY_QUAT)
+        )
+        return RobotState(
+            time_s=float(d.time),
+            seq=self._seq,
+            position=np.array(self._qpos[0:3]),
+            orientation=quat,
+            wrench=self._meas - self._zero,
+            commanded_position=np.array(self._ctrl[0:3]),
+            wrench_frame="sensor",
+            sensor_rotation=d.site_xmat[self._ft_site].reshape(3, 3).copy(),
+            sensor_offset=site_pos - tip_x,
+            health=health,
+        )
+
+    def command(self, position: ArrayLike, orientation: ArrayLike | None = None) -> None:
+        """Set the TCP target and advance one control tick (``sim.substeps`` physics steps).
+
+        Args:
+            position: (3,) commanded TCP (tip) position in the base frame (m).
+            orientation: (4,) quaternion (w, x, y, z); None keeps the current command. With a
+                rigid wrist (``robot.rotational_stiffness_nm_per_rad`` None) only the identity is
+                accepted.
+
+        Raises:
+            ValueError: a non-finite or malformed position.
+            ConfigError: a rotation commanded to a rigid wrist.
+        """
+        x, y, z = position  # type: ignore[misc]
+        x, y, z = float(x), float(y), float(z)
+        if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
+            raise ValueError(f"command position must be finite (got {(x, y, z)})")
+        ctrl = self._ctrl
+        ctrl[0] = x
+        ctrl[1] = y
+        ctrl[2] = z
+        if orientation is not None:
+            self._command_orientation(orientation)
+        m, d = self.model, self.data
+        step1, step2 = mujoco.mj_step1, mujoco.mj_step2
+        apply = self._apply_flat if self._fast else self._apply_general
+        for _ in range(self._substeps):
+            step1(m, d)
+            apply()
+            step2(m, d)
+        self._seq += 1
+        self._sample_sensor()
+
+    def tare(self) -> None:
+        """Zero the sensor at its current load: the mean of the latest raw measurements
+        (up to ``sensor.tare_samples`` ticks). Does not advance time."""
+        n = max(self._ring_n, 1)
+        self._zero = self._ring[:n].mean(axis=0) if self._ring_n else self._meas.copy()
+        self._tared = True
+
+    def stop(self) -> None:
+        """Hold the current measured pose: the actuator targets become the measured joint
+        positions (until the next :meth:`command`). Does not advance time."""
+        nu = self.model.nu
+        self._ctrl[:nu] = self._qpos[:nu]
+
+    # ------------------------------------------------------------------ simulation extras
+    def reset(self, tip_position: ArrayLike, hole_xy: ArrayLike | None = None) -> None:
+        """Teleport the peg, at rest and untilted, to ``tip_position`` (3,) (m) and command it
+        there; time and sequence number restart at 0. ``hole_xy`` (2,) (m) moves the hole
+        first (None keeps it). The tare is kept (the sensor has not changed); the tare buffer
+        restarts with this tick's reading."""
+        tip = np.asarray(tip_position, dtype=float).reshape(3)
+        if not np.all(np.isfinite(tip)):
+            raise ValueError(f"tip_position must be finite (got {tip.tolist()})")
+        m, d = self.model, self.data
+        hole = (self._hx, self._hy) if hole_xy is None else hole_xy
+        mujoco.mj_resetData(m, d)
+        self.set_hole_xy(hole)
+        self._qpos[0:3] = tip
+        self._ctrl[0:3] = tip
+        mujoco.mj_forward(m, d)
+        (self._apply_flat if self._fast else self._apply_general)()
+        mujoco.mj_forward(m, d)
+        self._seq = 0
+        self._ring_n = 0
+        self._ring_i = 0
+        self._sample_sensor()
+
+    @property
+    def hole_xy(self) -> NDArray[np.float64]:
+        """(2,) current hole centre (m), base frame."""
+        return np.array([self._hx, self._hy])
+
+    def set_hole_xy(self, hole_xy: ArrayLike) -> None:
+        """Move the hole centre to ``hole_xy`` (2,) (m) without rebuilding the model."""
+        scene.set_hole_xy(self.model, self.data, hole_xy)
+        self._hx, self._hy = (float(v) for v in np.asarray(hole_xy, dtype=float).reshape(2))
+
+    @property
+    def tip_position(self) -> NDArray[np.float64]:
+        """(3,) TCP (peg tip centre) position (m), base frame, after the last tick."""
+        return np.array(self._qpos[0:3])
+
+    @property
+    def sim_time_s(self) -> float:
+        """Simulated time (s) since the last reset."""
+        return float(self.data.time)
+
+    def true_contact_wrench(self) -> NDArray[np.float64]:
+        """(6,) noise- and bias-free contact wrench on the peg ``[F, M]`` (N, N*m), base frame,
+        moment about the TCP: the foundation's wrench plus every MuJoCo contact on the peg,
+        from the same physics step as the last sensor reading."""
+        m, d = self.model, self.data
+        tip = d.xpos[self._peg]
+        out = self._fw.copy()
+        f6 = np.zeros(6)
+        for i in range(d.ncon):
+            con = d.contact[i]
+            if con.geom1 != self._peg_geom and con.geom2 != self._peg_geom:
+                continue
+            mujoco.mj_contactForce(m, d, i, f6)
+            frame = con.frame.reshape(3, 3)
+            f_world = frame.T @ f6[:3]  # force on geom2 from geom1
+            if con.geom1 == self._peg_geom:
+                f_world = -f_world
+            out[:3] += f_world
+            out[3:] += np.cross(con.pos - tip, f_world)
+        return out
+
+    # ------------------------------------------------------------------ internals
+    def _apply_flat(self) -> None:
+        """Foundation wrench, fast path: the peg is welded to the carriage, so the tip is
+        ``qpos[0:3]`` and every face point moves with ``qvel[0:3]``. ``xfrc_applied`` acts at the
+        peg's CoM, ``h`` above the tip: ``M_com = M_tip + (tip - com) x F``."""
+        q, v = self._qpos, self._qvel
+        fx, fy, fz, mx, my, mz = self.foundation.wrench_flat(
+            q[0], q[1], q[2], v[0], v[1], v[2], self._hx, self._hy
+        )
+        h = self._com_height
+        xf = self._xfrc
+        xf[0] = fx
+        xf[1] = fy
+        xf[2] = fz
+        xf[3] = mx + h * fy
+        xf[4] = my - h * fx
+        xf[5] = mz
+        fw = self._fw
+        fw[0] = fx
+        fw[1] = fy
+        fw[2] = fz
+        fw[3] = mx
+        fw[4] = my
+        fw[5] = mz
+
+    def _apply_general(self) -> None:
+        """Foundation wrench, general path (tilt, chamfers): quadrature over the peg face."""
+        m, d = self.model, self.data
+        mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_XBODY, self._peg, self._vel6, 0)
+        tip = d.xpos[self._peg]
+        w = self.foundation.wrench_general(
+            tip, d.xmat[self._peg], self._vel6[3:6], self._vel6[0:3], (self._hx, self._hy)
+        )
+        self._fw[:] = w
+        com = d.xipos[self._peg]
+        self._xfrc[0:3] = w[0:3]
+        self._xfrc[3:6] = w[3:6] + np.cross(tip - com, w[0:3])
+
+    def _sample_sensor(self) -> None:
+        """One sensor packet: raw = -MuJoCo reading, + bias + noise, saturated, into the ring."""
+        if self._noise_i >= _NOISE_BLOCK:
+            self._noise = self._rng.standard_normal((_NOISE_BLOCK, 6)) * self._noise_scale
+            self._noise_i = 0
+        meas = self._meas
+        np.negative(self._sens[0:6], out=meas)
+        meas += self._bias
+        meas += self._noise[self._noise_i]
+        self._noise_i += 1
+        rng = self._range
+        self._saturated = bool((np.abs(meas) >= rng).any())
+        if self._saturated:
+            np.clip(meas, -rng, rng, out=meas)
+        self._ring[self._ring_i] = meas
+        self._ring_i = (self._ring_i + 1) % len(self._ring)
+        self._ring_n = min(self._ring_n + 1, len(self._ring))
+
+    def _command_orientation(self, orientation: ArrayLike) -> None:
+        q = np.asarray(orientation, dtype=float).reshape(4)
+        if not np.all(np.isfinite(q)) or np.linalg.norm(q) < 1e-9:
+            raise ValueError(f"orientation must be a finite non-zero quaternion (got {q.tolist()})")
+        q = q / np.linalg.norm(q)
+        if not self._rotational:
+            if abs(abs(q[0]) - 1.0) > 1e-9:
+                raise ConfigError(
+                    "robot.rotational_stiffness_nm_per_rad is None (a rigid wrist): the simulated "
+                    f"peg cannot rotate, so only the identity orientation can be commanded (got {q.tolist()})"
+                )
+            return
+        self._ctrl[3:6] = _euler_xyz_from_quat(q)

@@ -1,0 +1,240 @@
+"""The MuJoCo scene, generated from the config as MJCF.
+
+World (base frame, SI units): the plate's top surface is the plane z = 0 and the hole's
+axis is vertical through ``geometry.hole_xy_m``. The plate is a mocap body, so the hole can
+be moved between trials without rebuilding the model (:func:`set_hole_xy`).
+
+What MuJoCo simulates
+---------------------
+* **Hole walls only.** The plate's top surface is *not* a MuJoCo geom: the peg's bottom face
+  on the top surface is the explicit elastic foundation of :mod:`insertkit.sim.foundation`.
+  MuJoCo keeps a ring of ``sim.wall_segments`` non-overlapping boxes whose inner faces form
+  a regular polygon with apothem ``b`` (the hole radius; the corners are at
+  ``b / cos(pi / N)``, +0.2% for N = 48), from ``z = -(hole_chamfer + max_penetration)``
+  (just below the foundation layer) down to ``-plate_thickness``. Adjacent boxes touch at
+  their inner edges and leave thin wedge gaps outwards, so no two overlap (overlapping boxes
+  over-weight the load where they overlap, DESIGN.md).
+* **Peg:** a cylinder of ``peg_diameter x peg_length``; its body frame origin is the centre
+  of its bottom face, the TCP. Mass ``robot.tool_mass_kg`` (the tool below the F/T sensor).
+* **Arm:** a ``carriage`` body of mass ``robot.mass_kg`` on three slide joints (x, y, z)
+  whose positions are the TCP position, driven by position actuators with
+  ``kp = robot.stiffness`` (N/m) and ``kv = 2 zeta sqrt(kp m)``, ``m`` = carriage + tool
+  (critical damping at ``zeta = robot.damping_ratio`` = 1).
+* **Wrist:** ``robot.rotational_stiffness_nm_per_rad`` None welds the peg to the carriage
+  (a rigid wrist). A number adds three hinge joints (x, y, z, in that order, about the TCP:
+  a Cartesian stiffness about the TCP, as an impedance controller sets it) with position
+  actuators of that stiffness and critical damping. Their armature is chosen for stability
+  at the timestep: ``I_arm = 4 (k_rot + k pi a^4 / 4) dt^2`` puts the fastest tilt mode at
+  ``omega dt <= 0.5`` (the hinge spring and the foundation's tilt stiffness are explicit
+  forces), and at least ``alpha m a^2 dt / dt`` for the friction slope. It changes the tilt
+  dynamics, not the statics.
+* **Gravity** is on. The arm's controller compensates its own weight and the payload's
+  (``gravcomp=1`` on the carriage and on the peg: MuJoCo applies it as joint forces), so
+  nothing sags in free space, yet the F/T sensor, which measures the wrench the carriage
+  transmits to the peg, still sees the tool weight before tare, as a real one does.
+* **F/T sensor:** a site on the peg ``sensor.offset_m`` above the tip, shifted by
+  ``sensor.lateral_offset_m`` in the peg frame and rotated by ``sensor.tilt_deg``
+  (``R = R_y(ty) R_x(tx)``: about the peg's x axis, then about the peg's y axis), with a
+  MuJoCo force and torque sensor on it.
+* **Integration:** ``timestep = 1 / (control_rate * sim.substeps)``, implicitfast, Newton,
+  elliptic friction cone, ``sim.solver_iterations``. Wall contacts: solref 0.002 1, solimp
+  0.95 0.99 0.0005 0.5 2, margin 0, friction ``contact.friction`` (the prototype's stable
+  set: < 0.2 um penetration at 9 N).
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+from numpy.typing import ArrayLike
+
+from insertkit.config import Config
+from insertkit.errors import ConfigError
+
+#: names of the model elements the backend looks up
+PLATE_BODY = "plate"
+CARRIAGE_BODY = "carriage"
+PEG_BODY = "peg"
+PEG_GEOM = "peg"
+FT_SITE = "ft_sensor"
+TCP_SITE = "tcp"
+FORCE_SENSOR = "ft_force"
+TORQUE_SENSOR = "ft_torque"
+SLIDE_JOINTS = ("x", "y", "z")
+HINGE_JOINTS = ("rx", "ry", "rz")
+
+WALL_SOLREF = "0.002 1"
+WALL_SOLIMP = "0.95 0.99 0.0005 0.5 2"
+WALL_RADIAL_THICKNESS_M = 0.005
+GRAVITY_M_S2 = 9.81
+
+
+def sensor_rotation_local(tilt_deg: tuple[float, float]) -> np.ndarray:
+    """(3, 3) rotation of the sensor frame in the peg frame: ``R_y(ty) @ R_x(tx)`` (degrees in)."""
+    tx, ty = (math.radians(v) for v in tilt_deg)
+    cx, sx, cy, sy = math.cos(tx), math.sin(tx), math.cos(ty), math.sin(ty)
+    rx = np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]])
+    ry = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
+    return ry @ rx
+
+
+def _quat_from_matrix(r: np.ndarray) -> np.ndarray:
+    q = np.zeros(4)
+    mujoco.mju_mat2Quat(q, np.ascontiguousarray(r, dtype=float).reshape(9))
+    return q
+
+
+def hinge_armature(config: Config) -> float:
+    """Armature (kg*m^2) of each wrist hinge; see the module docstring."""
+    k_rot = config.robot.rotational_stiffness_nm_per_rad
+    if k_rot is None:
+        return 0.0
+    dt = timestep(config)
+    a = config.geometry.peg_radius_m
+    k_found = config.sim.contact.foundation_modulus_n_per_m3 * math.pi * a**4 / 4.0
+    moving = config.robot.mass_kg + config.robot.tool_mass_kg
+    spring = 4.0 * (k_rot + k_found) * dt * dt
+    friction = 0.5 * moving * a * a  # = (alpha m / dt) * a^2 * dt
+    return max(spring, friction)
+
+
+def timestep(config: Config) -> float:
+    """Physics timestep (s): the control period divided by ``sim.substeps``."""
+    return config.robot.control_period_s / config.sim.substeps
+
+
+def _f(v: float) -> str:
+    return f"{v:.9g}"
+
+
+def _vec(v: ArrayLike) -> str:
+    return " ".join(_f(float(x)) for x in np.asarray(v, dtype=float).ravel())
+
+
+def scene_xml(config: Config) -> str:
+    """The MJCF text of the scene for ``config`` (see the module docstring)."""
+    g, r, s, sim, c = config.geometry, config.robot, config.sensor, config.sim, config.sim.contact
+    wall_top = g.hole_chamfer_m + c.max_penetration_m
+    if g.plate_thickness_m <= wall_top + 1e-4:
+        raise ConfigError(
+            f"geometry.plate_thickness_m ({g.plate_thickness_m}) must exceed "
+            f"geometry.hole_chamfer_m + sim.contact.max_penetration_m + 0.1 mm ({wall_top + 1e-4:.4g})"
+        )
+    dt = timestep(config)
+    a, b, length = g.peg_radius_m, g.hole_radius_m, g.peg_length_m
+    moving = r.mass_kg + r.tool_mass_kg
+    kp = r.stiffness_n_per_m
+    kv = [2.0 * r.damping_ratio * math.sqrt(k * moving) for k in kp]
+
+    # --- hole walls: N boxes with inner faces tangent to r = b
+    n = sim.wall_segments
+    thick = min(WALL_RADIAL_THICKNESS_M, g.plate_half_width_m - b)
+    half_w = b * math.tan(math.pi / n)
+    half_h = (g.plate_thickness_m - wall_top) / 2.0
+    zc = -(g.plate_thickness_m + wall_top) / 2.0
+    walls = []
+    for i in range(n):
+        th = 2.0 * math.pi * i / n
+        rc = b + thick / 2.0
+        walls.append(
+            f'<geom name="wall{i}" type="box" size="{_f(thick / 2)} {_f(half_w)} {_f(half_h)}" '
+            f'pos="{_f(rc * math.cos(th))} {_f(rc * math.sin(th))} {_f(zc)}" '
+            f'euler="0 0 {_f(th)}" class="wall"/>'
+        )
+    walls_xml = "\n        ".join(walls)
+
+    # --- peg inertia (solid cylinder about its CoM)
+    m_t = r.tool_mass_kg
+    ixx = m_t * (3 * a * a + length * length) / 12.0
+    izz = m_t * a * a / 2.0
+
+    # --- sensor site
+    r_s = sensor_rotation_local(s.tilt_deg)
+    site_pos = (s.lateral_offset_m[0], s.lateral_offset_m[1], s.offset_m)
+    site_quat = _quat_from_matrix(r_s)
+
+    hinges = ""
+    hinge_act = ""
+    if r.rotational_stiffness_nm_per_rad is not None:
+        k_rot = r.rotational_stiffness_nm_per_rad
+        arm = hinge_armature(config)
+        i_tilt = arm + ixx + m_t * (length / 2) ** 2
+        i_twist = arm + izz
+        kv_tilt = 2.0 * r.damping_ratio * math.sqrt(k_rot * i_tilt)
+        kv_twist = 2.0 * r.damping_ratio * math.sqrt(k_rot * i_twist)
+        axes = ("1 0 0", "0 1 0", "0 0 1")
+        hinges = "\n          ".join(
+            f'<joint name="{nm}" type="hinge" axis="{ax}" armature="{_f(arm)}"/>'
+            for nm, ax in zip(HINGE_JOINTS, axes)
+        )
+        hinge_act = "\n    ".join(
+            f'<position name="a_{nm}" joint="{nm}" kp="{_f(k_rot)}" '
+            f'kv="{_f(kv_twist if nm == "rz" else kv_tilt)}"/>'
+            for nm in HINGE_JOINTS
+        )
+
+    slide_act = "\n    ".join(
+        f'<position name="a_{nm}" joint="{nm}" kp="{_f(k)}" kv="{_f(d)}"/>'
+        for nm, k, d in zip(SLIDE_JOINTS, kp, kv)
+    )
+    hx, hy = g.hole_xy_m
+    return f"""<mujoco model="insertkit">
+  <compiler angle="radian" autolimits="true"/>
+  <option timestep="{_f(dt)}" integrator="implicitfast" solver="Newton" cone="elliptic"
+          iterations="{sim.solver_iterations}" gravity="0 0 {_f(-GRAVITY_M_S2)}"/>
+  <default>
+    <default class="wall">
+      <geom contype="1" conaffinity="1" condim="3" friction="{_f(c.friction)} 0.005 0.0001"
+            solref="{WALL_SOLREF}" solimp="{WALL_SOLIMP}" margin="0" rgba="0.6 0.6 0.65 1"/>
+    </default>
+  </default>
+  <worldbody>
+    <light pos="0 0 0.5" dir="0 0 -1"/>
+    <body name="{PLATE_BODY}" mocap="true" pos="{_f(hx)} {_f(hy)} 0">
+        {walls_xml}
+    </body>
+    <body name="{CARRIAGE_BODY}" pos="0 0 0" gravcomp="1">
+      <joint name="x" type="slide" axis="1 0 0"/>
+      <joint name="y" type="slide" axis="0 1 0"/>
+      <joint name="z" type="slide" axis="0 0 1"/>
+      <inertial pos="0 0 0" mass="{_f(r.mass_kg)}" diaginertia="1e-3 1e-3 1e-3"/>
+      <body name="{PEG_BODY}" pos="0 0 0" gravcomp="1">
+          {hinges}
+          <inertial pos="0 0 {_f(length / 2)}" mass="{_f(m_t)}" diaginertia="{_vec([ixx, ixx, izz])}"/>
+          <geom name="{PEG_GEOM}" type="cylinder" size="{_f(a)} {_f(length / 2)}" pos="0 0 {_f(length / 2)}"
+                contype="1" conaffinity="1" condim="3" friction="{_f(c.friction)} 0.005 0.0001"
+                solref="{WALL_SOLREF}" solimp="{WALL_SOLIMP}" margin="0" mass="0" rgba="0.8 0.5 0.2 1"/>
+          <site name="{TCP_SITE}" pos="0 0 0" size="0.001"/>
+          <site name="{FT_SITE}" pos="{_vec(site_pos)}" quat="{_vec(site_quat)}" size="0.002"/>
+      </body>
+    </body>
+  </worldbody>
+  <actuator>
+    {slide_act}
+    {hinge_act}
+  </actuator>
+  <sensor>
+    <force name="{FORCE_SENSOR}" site="{FT_SITE}"/>
+    <torque name="{TORQUE_SENSOR}" site="{FT_SITE}"/>
+  </sensor>
+</mujoco>
+"""
+
+
+def build_model(config: Config) -> mujoco.MjModel:
+    """Compile the scene of ``config`` (see the module docstring) into an ``MjModel``."""
+    return mujoco.MjModel.from_xml_string(scene_xml(config))
+
+
+def set_hole_xy(model: mujoco.MjModel, data: mujoco.MjData, hole_xy: ArrayLike) -> None:
+    """Move the plate so the hole centre is at ``hole_xy`` (2,) (m); z stays 0.
+
+    Takes effect at the next ``mj_forward``/``mj_step`` (the plate is a mocap body).
+    """
+    xy = np.asarray(hole_xy, dtype=float).reshape(2)
+    if not np.all(np.isfinite(xy)):
+        raise ConfigError(f"hole_xy must be two finite numbers in metres (got {xy.tolist()})")
+    mocap = model.body_mocapid[model.body(PLATE_BODY).id]
+    data.mocap_pos[mocap] = (xy[0], xy[1], 0.0)
