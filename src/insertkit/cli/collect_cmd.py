@@ -1,0 +1,97 @@
+"""``insertkit collect``: self-supervised exploration data into an HDF5 dataset (resumable)."""
+
+from __future__ import annotations
+
+import enum
+import sys
+from pathlib import Path
+from typing import Annotated
+
+import numpy as np
+import typer
+
+from insertkit.cli._app import ConfigOption, app, get_config, user_errors
+
+
+class Region(str, enum.Enum):
+    """Where the misalignment d is drawn: the square [-R, R]^2 or the disc |d| <= R."""
+
+    square = "square"
+    disc = "disc"
+
+
+def summary_lines(path: Path, *, wall_time_s: float, added: int) -> list[str]:
+    """The human summary of a dataset after a collection (counts, settle time, rate)."""
+    from insertkit.learning.dataset import read_steady
+
+    data = read_steady(path)
+    reasons = data.reason
+    n = len(data)
+    inserted = int(np.count_nonzero(data.inserted))
+    rested = int(np.count_nonzero(reasons == "steady"))
+    timeout = int(np.count_nonzero(reasons == "timeout"))
+    faults = {str(r): int(np.count_nonzero(reasons == r)) for r in np.unique(reasons) if r not in ("inserted", "steady", "timeout")}
+    settle = data.settle_time_s[np.isfinite(data.settle_time_s)]
+    fault_txt = ", ".join(f"{k} {v}" for k, v in sorted(faults.items()))
+    lines = [
+        f"dataset: {path} ({n} of {data.planned_trials} trials)",
+        f"inserted {inserted}, rested on the rim {rested}, timed out {timeout}, "
+        f"faults {sum(faults.values())}" + (f" ({fault_txt})" if fault_txt else ""),
+        "median settle time " + (f"{np.median(settle):.2f} s" if settle.size else "n/a (none settled)"),
+    ]
+    rate = 60.0 * added / wall_time_s if wall_time_s > 0 and added else 0.0
+    lines.append(f"this run: {added} trials in {wall_time_s:.1f} s wall time, {rate:.1f} trials/min")
+    return lines
+
+
+@app.command("collect")
+@user_errors
+def collect_command(
+    out: Annotated[Path, typer.Option("--out", help="HDF5 dataset to write; resumed if it exists.", show_default=False)],
+    trials: Annotated[
+        int | None, typer.Option("--trials", min=1, help="number of trials (default: exploration.trials from the config)", show_default=False)
+    ] = None,
+    workers: Annotated[
+        int | None,
+        typer.Option("--workers", min=0, help="worker processes (default: the CPU count); 0 runs the trials in this process", show_default=False),
+    ] = None,
+    seed: Annotated[
+        int | None, typer.Option("--seed", min=0, help="master seed (default: seed from the config)", show_default=False)
+    ] = None,
+    region: Annotated[
+        Region | None, typer.Option("--region", help="misalignment region: the square [-R, R]^2 or the disc |d| <= R (default: exploration.region)", show_default=False)
+    ] = None,
+    overwrite: Annotated[bool, typer.Option("--overwrite", help="discard an existing dataset at --out first.")] = False,
+    progress: Annotated[bool, typer.Option("--progress/--no-progress", help="show a progress bar on stderr.")] = True,
+    config: ConfigOption = None,
+) -> None:
+    """Collect exploration trials (misalignment d -> steady wrench) into an HDF5 dataset.
+
+    Each trial draws d, descends with the accommodation controller, and records its time series and steady wrench.
+
+    An interrupted run (Ctrl-C or a kill) keeps every finished trial: run the same command again to resume.
+    """
+    from insertkit.learning.collection import CollectionInterrupted, collect
+
+    cfg = get_config(config)
+    if region is not None:
+        cfg = cfg.with_updates(exploration={"region": region.value})
+    try:
+        res = collect(
+            cfg,
+            out=out,
+            trials=trials,
+            workers=workers,
+            seed=seed,
+            progress=progress,
+            overwrite=overwrite,
+        )
+    except CollectionInterrupted as exc:
+        print(f"insertkit: {exc}", file=sys.stderr)
+        raise typer.Exit(code=130) from None
+    if res.repair_note:
+        typer.echo(res.repair_note)
+    if res.added == 0:
+        typer.echo(f"{out} already holds all {res.planned_trials} trials; nothing to do")
+    for line in summary_lines(out, wall_time_s=res.wall_time_s, added=res.added):
+        typer.echo(line)

@@ -1,0 +1,364 @@
+"""Parallel, resumable collection of exploration trials into one HDF5 dataset.
+
+:func:`collect` runs ``trial_fn(config, seed, index)`` for every trial index not yet in
+the file, in worker processes, and streams each finished :class:`TrialRecord` back to
+the parent, the only writer (:class:`~insertkit.learning.dataset.DatasetWriter`), in
+completion order.
+
+Determinism: a trial's result depends only on (config, seed, index). Its randomness
+comes from :func:`trial_seed`, a 64-bit seed drawn from
+``numpy.random.SeedSequence(seed, spawn_key=(index,))``, recorded in the file; the number
+of workers and the order of completion change nothing but the order of rows on disk.
+
+Interruption: Ctrl-C stops submitting, terminates the workers, writes every finished
+trial and closes the file cleanly, then raises :class:`CollectionInterrupted` (a
+``KeyboardInterrupt``); a second Ctrl-C aborts at once (the journal then repairs the file
+on the next run). A SIGKILL of the parent leaves the file and its journal as described in
+:mod:`insertkit.learning.dataset`; its workers notice that their parent is gone and exit.
+Running the same call again resumes.
+
+Workers are started with the 'spawn' method (no fork of a parent that holds an open HDF5
+file and a progress-bar thread), so ``trial_fn`` must be importable: a module-level
+function. Results travel between our own processes through :mod:`multiprocessing`'s
+pipes; nothing is pickled to disk.
+"""
+
+from __future__ import annotations
+
+import collections
+import multiprocessing as mp
+import os
+import signal
+import threading
+import time
+from collections.abc import Callable
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass
+from pathlib import Path
+from types import FrameType
+from typing import Any
+
+import numpy as np
+
+from insertkit.config import Config
+from insertkit.errors import ConfigError
+from insertkit.learning.dataset import DatasetWriter, TrialRecord
+
+__all__ = ["CollectResult", "CollectionInterrupted", "TrialFn", "collect", "trial_rng", "trial_seed"]
+
+#: ``trial_fn(config, seed, index) -> TrialRecord``: one trial, a pure function of its arguments.
+TrialFn = Callable[[Config, int, int], TrialRecord]
+
+_SEED_MAX = 2**64 - 1
+
+
+def trial_seed(seed: int, index: int) -> int:
+    """The per-trial seed (uint64): first word of ``SeedSequence(seed, spawn_key=(index,))``.
+
+    It is what a trial records, and all of a trial's randomness comes from it, so a
+    trial can be rerun alone from the file. Independent of worker count and order.
+    """
+    ss = np.random.SeedSequence(int(seed), spawn_key=(int(index),))
+    return int(ss.generate_state(1, dtype=np.uint64)[0])
+
+
+def trial_rng(seed: int, index: int) -> np.random.Generator:
+    """The Generator of trial ``index``: ``default_rng(trial_seed(seed, index))``."""
+    return np.random.default_rng(trial_seed(seed, index))
+
+
+@dataclass(frozen=True)
+class CollectResult:
+    """What a :func:`collect` call did.
+
+    Attributes:
+        path: the dataset file.
+        planned_trials: trials the dataset holds when complete.
+        completed: trials in the file now.
+        added: trials run and written by this call.
+        skipped: trials already in the file when the call started.
+        wall_time_s: wall-clock time of the call (s).
+        workers: worker processes used (0: in the calling process).
+        repair_note: set when the file was repaired from its journal first.
+    """
+
+    path: Path
+    planned_trials: int
+    completed: int
+    added: int
+    skipped: int
+    wall_time_s: float
+    workers: int
+    repair_note: str | None = None
+
+    @property
+    def trials_per_min(self) -> float:
+        """Rate of this call: added trials per minute of wall time."""
+        return 60.0 * self.added / self.wall_time_s if self.wall_time_s > 0 else 0.0
+
+
+class CollectionInterrupted(KeyboardInterrupt):
+    """Ctrl-C stopped a collection; every finished trial is in the file and it resumes."""
+
+    def __init__(self, path: Path, completed: int, planned: int) -> None:
+        self.path, self.completed, self.planned = path, completed, planned
+        super().__init__(
+            f"interrupted: {completed} of {planned} trials are safe in {path}; "
+            "run the same command again to resume"
+        )
+
+
+# --------------------------------------------------------------------------- workers
+
+_WORKER: dict[str, Any] = {}
+
+
+def _watch_parent(parent_pid: int) -> None:
+    """Exit this worker as soon as its parent is gone (e.g. killed with SIGKILL)."""
+    while True:
+        if os.getppid() != parent_pid:
+            os._exit(1)
+        time.sleep(0.2)
+
+
+def _worker_init(trial_fn: TrialFn, config: Config, seed: int, parent_pid: int) -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
+    _WORKER.update(trial_fn=trial_fn, config=config, seed=seed)
+    threading.Thread(target=_watch_parent, args=(parent_pid,), daemon=True).start()
+
+
+def _run_one(trial_fn: TrialFn, config: Config, seed: int, index: int) -> TrialRecord:
+    rec = trial_fn(config, seed, index)
+    if not isinstance(rec, TrialRecord):
+        raise TypeError(f"trial_fn returned {type(rec).__name__}, not a TrialRecord")
+    if rec.index != index or rec.seed != trial_seed(seed, index):
+        raise ValueError(
+            f"trial_fn returned index {rec.index} / seed {rec.seed} for trial {index}; "
+            f"expected index {index} and seed trial_seed(seed, index) = {trial_seed(seed, index)}"
+        )
+    return rec.normalized()  # cast in the worker: float32 travels faster and errors surface here
+
+
+def _worker_run(index: int) -> TrialRecord:
+    return _run_one(_WORKER["trial_fn"], _WORKER["config"], _WORKER["seed"], index)
+
+
+def _terminate(ex: ProcessPoolExecutor) -> None:
+    """Stop a pool now: cancel what is queued and terminate the running workers."""
+    # ProcessPoolExecutor has no public terminate before Python 3.14; _processes is stable since 3.2.
+    procs = list((getattr(ex, "_processes", None) or {}).values())
+    ex.shutdown(wait=False, cancel_futures=True)
+    for p in procs:
+        if p.is_alive():
+            p.terminate()
+    for p in procs:
+        p.join(timeout=5)
+
+
+# --------------------------------------------------------------------------- Ctrl-C
+
+
+class _StopFlag:
+    """A SIGINT handler that asks the loop to stop; a second Ctrl-C raises at once."""
+
+    def __init__(self) -> None:
+        self.requested = False
+        self._old: Any = None
+        self._installed = False
+
+    def __enter__(self) -> _StopFlag:
+        if threading.current_thread() is threading.main_thread():
+            self._old = signal.signal(signal.SIGINT, self._handle)
+            self._installed = True
+        return self
+
+    def _handle(self, signum: int, frame: FrameType | None) -> None:
+        if self.requested:
+            raise KeyboardInterrupt
+        self.requested = True
+
+    def __exit__(self, *exc: object) -> None:
+        if self._installed:
+            signal.signal(signal.SIGINT, self._old)
+
+
+# --------------------------------------------------------------------------- progress
+
+
+class _Progress:
+    """A rich progress bar with trials/min and ETA, or nothing."""
+
+    def __init__(self, enabled: bool, total: int, done: int, label: str) -> None:
+        self._bar = None
+        self._task = None
+        self._t0 = time.perf_counter()
+        self._n0 = done
+        if enabled:
+            from insertkit.cli._progress import trial_progress
+
+            self._bar = trial_progress()
+            self._task = self._bar.add_task(label, total=total, completed=done, status="")
+
+    def __enter__(self) -> _Progress:
+        if self._bar is not None:
+            self._bar.start()
+        return self
+
+    def advance(self, done: int) -> None:
+        if self._bar is None:
+            return
+        dt = time.perf_counter() - self._t0
+        rate = 60.0 * (done - self._n0) / dt if dt > 0 else 0.0
+        self._bar.update(self._task, completed=done, status=f"{rate:6.1f} trials/min")
+
+    def __exit__(self, *exc: object) -> None:
+        if self._bar is not None:
+            self._bar.stop()
+
+
+# --------------------------------------------------------------------------- collect
+
+
+def _check_importable(fn: Callable[..., Any]) -> None:
+    qual = getattr(fn, "__qualname__", "")
+    if not callable(fn) or not qual or "<" in qual or not getattr(fn, "__module__", None):
+        raise TypeError(f"trial_fn must be a module-level function (worker processes import it), got {fn!r}")
+
+
+def collect(
+    config: Config,
+    *,
+    out: str | Path,
+    trials: int | None = None,
+    workers: int | None = None,
+    seed: int | None = None,
+    trial_fn: TrialFn | None = None,
+    progress: bool = True,
+    overwrite: bool = False,
+) -> CollectResult:
+    """Collect ``trials`` exploration trials into the HDF5 file ``out``, resuming if it exists.
+
+    Args:
+        config: the configuration; ``exploration.trials`` and ``seed`` are its defaults
+            for ``trials`` and ``seed``, and the stored config carries the values used.
+        out: the dataset file; trials already in it are skipped.
+        trials: number of trials (indices 0..trials-1); default config.exploration.trials.
+        workers: worker processes; default ``os.cpu_count()``; 0 runs the trials in this
+            process (for debugging and profiling).
+        seed: master seed (0 <= seed < 2**64); default config.seed.
+        trial_fn: ``trial_fn(config, seed, index) -> TrialRecord``, a module-level
+            function; default :func:`insertkit.learning.exploration.run_exploration_trial`.
+        progress: show a progress bar on stderr with the rate (trials/min) and ETA.
+        overwrite: discard an existing file (and its journal) first.
+
+    Returns:
+        a :class:`CollectResult`.
+
+    Raises:
+        ConfigError: ``trials``, ``workers`` or ``seed`` out of range.
+        DataError: ``out`` is not a dataset this call may extend (see DatasetWriter).
+        CollectionInterrupted: on Ctrl-C, after the finished trials were saved.
+    """
+    t_start = time.perf_counter()
+    n = config.exploration.trials if trials is None else trials
+    s = config.seed if seed is None else seed
+    w = (os.cpu_count() or 1) if workers is None else workers
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise ConfigError(f"trials must be an integer >= 1 (got {n!r})")
+    if isinstance(w, bool) or not isinstance(w, int) or w < 0:
+        raise ConfigError(f"workers must be an integer >= 0 (got {w!r}; 0 runs in this process)")
+    if isinstance(s, bool) or not isinstance(s, int) or not 0 <= s <= _SEED_MAX:
+        raise ConfigError(f"seed must be an integer in [0, 2**64 - 1] (got {s!r})")
+    if trial_fn is None:
+        from insertkit.learning.exploration import run_exploration_trial
+
+        trial_fn = run_exploration_trial
+    _check_importable(trial_fn)
+    # The stored config states the seed and count actually used.
+    cfg = config.with_updates(seed=s, exploration={"trials": n})
+
+    with DatasetWriter(out, config=cfg, seed=s, planned_trials=n, overwrite=overwrite) as writer:
+        done = writer.completed_indices()
+        todo = collections.deque(i for i in range(n) if i not in done)
+        skipped = n - len(todo)
+        w_used = min(w, len(todo))
+        added = 0
+        label = f"collect {Path(out).name}"
+        with _StopFlag() as stop, _Progress(progress and bool(todo), n, skipped, label) as bar:
+            if w_used == 0:
+                while todo and not stop.requested:
+                    writer.append(_run_one(trial_fn, cfg, s, todo.popleft()))
+                    added += 1
+                    bar.advance(skipped + added)
+            else:
+                added = _run_pool(writer, todo, cfg, s, trial_fn, w_used, stop, bar, skipped)
+            interrupted = stop.requested and len(writer.completed_indices()) < n
+        completed = len(writer.completed_indices())
+        note = writer.repair_note
+    if interrupted:
+        raise CollectionInterrupted(Path(out), completed, n)
+    return CollectResult(
+        path=Path(out),
+        planned_trials=n,
+        completed=completed,
+        added=added,
+        skipped=skipped,
+        wall_time_s=time.perf_counter() - t_start,
+        workers=w_used,
+        repair_note=note,
+    )
+
+
+def _run_pool(
+    writer: DatasetWriter,
+    todo: collections.deque[int],
+    config: Config,
+    seed: int,
+    trial_fn: TrialFn,
+    workers: int,
+    stop: _StopFlag,
+    bar: _Progress,
+    skipped: int,
+) -> int:
+    """Run ``todo`` on ``workers`` processes, appending results as they finish; returns the count."""
+    ex = ProcessPoolExecutor(
+        max_workers=workers,
+        mp_context=mp.get_context("spawn"),
+        initializer=_worker_init,
+        initargs=(trial_fn, config, seed, os.getpid()),
+    )
+    in_flight: dict[Future[TrialRecord], int] = {}
+    added = 0
+    try:
+        while (todo or in_flight) and not stop.requested:
+            while todo and len(in_flight) < 2 * workers:  # a short queue: Ctrl-C loses little
+                i = todo.popleft()
+                in_flight[ex.submit(_worker_run, i)] = i
+            finished, _ = wait(in_flight, timeout=0.25, return_when=FIRST_COMPLETED)
+            for fut in sorted(finished, key=lambda f: in_flight[f]):
+                in_flight.pop(fut)
+                try:
+                    rec = fut.result()
+                except BrokenProcessPool as exc:
+                    raise RuntimeError(
+                        f"a worker process died (crash or out of memory) during trial collection; the "
+                        f"{len(writer.completed_indices())} finished trials are kept in {writer.path}: "
+                        "run the same command again to resume"
+                    ) from exc
+                writer.append(rec)
+                added += 1
+                bar.advance(skipped + added)
+        if stop.requested:  # keep what already finished, drop the rest
+            for fut in [f for f in in_flight if f.done() and not f.cancelled() and f.exception() is None]:
+                writer.append(fut.result())
+                added += 1
+    except BaseException:
+        _terminate(ex)
+        raise
+    if stop.requested:
+        _terminate(ex)
+    else:
+        ex.shutdown(wait=True)
+    return added
+

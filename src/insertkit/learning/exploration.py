@@ -1,0 +1,129 @@
+"""One self-supervised exploration trial (paper, sections IV and VI-A).
+
+While the hole is at its known position ``h`` (``geometry.hole_xy_m``), the robot
+introduces a misalignment ``d`` and descends onto the plate with the accommodation
+controller (eq. 1) on z:
+
+1. ``d`` is drawn from the trial's Generator (:func:`~insertkit.learning.collection.trial_rng`),
+   uniformly in the square ``[-R, R]^2`` (``exploration.region = "square"``, the paper's
+   protocol) or uniformly in area in the disc ``|d| <= R`` (``"disc"``), with
+   ``R = config.exploration_radius_m`` (the peg radius by default);
+2. a fresh simulated robot is placed at rest with the tip at ``(h + d, hover height)``;
+3. it holds there ``sensor.tare_samples`` ticks and tares the sensor in free space;
+4. :func:`insertkit.control.descent.run_descent` aims at ``h + d`` and runs until the
+   peg is inserted, the contact wrench settles, a fault stops it, or the cap passes.
+
+The label is ``d`` = peg minus true hole position (m); the wrench is the tared contact
+wrench on the peg in the sensor frame (N, N*m). The trial is a pure function of
+``(config, seed, index)``: the sensor-noise (and injected-fault) seeds come from the
+same per-trial Generator, and a new :class:`~insertkit.sim.MujocoRobot` is built per
+trial (3 ms; a reused robot would carry its noise generator from trial to trial).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from insertkit.config import Config, FaultConfig
+from insertkit.control.descent import run_descent
+from insertkit.errors import ConfigError
+from insertkit.learning.collection import trial_rng, trial_seed
+from insertkit.learning.dataset import TrialRecord
+
+__all__ = ["run_exploration_trial", "sample_misalignment"]
+
+#: ``robot_factory(config, seed) -> Robot`` with the simulator's ``reset(tip, hole_xy=...)``.
+RobotFactory = Callable[[Config, int], Any]
+
+
+def sample_misalignment(rng: np.random.Generator, radius_m: float, region: str = "square") -> NDArray[np.float64]:
+    """Draw one misalignment ``d`` (2,) (m).
+
+    ``"square"``: uniform in ``[-R, R]^2``. ``"disc"``: uniform in area over ``|d| <= R``,
+    ``d = R sqrt(u) (cos t, sin t)`` with ``u ~ U[0, 1)``, ``t ~ U[0, 2 pi)``.
+
+    Raises:
+        ConfigError: ``region`` is neither, or ``radius_m`` is not positive.
+    """
+    if not radius_m > 0:
+        raise ConfigError(f"exploration radius must be > 0 m (got {radius_m})")
+    if region == "square":
+        return rng.uniform(-radius_m, radius_m, 2)
+    if region == "disc":
+        u, t = rng.random(), rng.uniform(0.0, 2.0 * np.pi)
+        return radius_m * np.sqrt(u) * np.array([np.cos(t), np.sin(t)])
+    raise ConfigError(f"exploration.region must be 'square' or 'disc' (got {region!r})")
+
+
+def _mujoco_robot(config: Config, seed: int) -> Any:
+    from insertkit.sim import MujocoRobot  # the default backend; controllers never import it
+
+    return MujocoRobot(config, seed=seed)
+
+
+def run_exploration_trial(
+    config: Config,
+    seed: int,
+    index: int,
+    *,
+    robot_factory: RobotFactory | None = None,
+) -> TrialRecord:
+    """Run exploration trial ``index`` of the collection with master ``seed``.
+
+    Args:
+        config: the configuration (exploration, geometry, descent, accommodation, sensor,
+            faults sections are used).
+        seed: the master seed of the collection.
+        index: the trial index (>= 0).
+        robot_factory: ``robot_factory(config, seed)`` building the robot (default: a new
+            :class:`insertkit.sim.MujocoRobot`); it must offer ``reset(tip, hole_xy=...)``.
+
+    Returns:
+        the :class:`~insertkit.learning.dataset.TrialRecord` with label ``d`` and the
+        descent's outcome and trace.
+
+    Raises:
+        ConfigError: ``exploration.approach = "dmp"`` (not available for exploration yet).
+    """
+    if config.exploration.approach != "straight":
+        raise ConfigError(
+            f"exploration.approach = {config.exploration.approach!r} is not implemented for "
+            "data collection yet; use 'straight'"
+        )
+    rng = trial_rng(seed, index)
+    d = sample_misalignment(rng, config.exploration_radius_m, config.exploration.region)
+    sensor_seed = int(rng.integers(0, 2**63))
+    fault_seed = int(rng.integers(0, 2**63))
+
+    robot = (robot_factory or _mujoco_robot)(config, sensor_seed)
+    if config.faults != FaultConfig():
+        from insertkit.faults import FaultyRobot
+
+        robot = FaultyRobot(robot, config.faults, seed=fault_seed)
+    hole = np.asarray(config.geometry.hole_xy_m, dtype=float)
+    aim = hole + d
+    hover = np.array([aim[0], aim[1], config.descent.hover_height_m])
+    try:
+        robot.reset(hover, hole_xy=hole)
+        for _ in range(config.sensor.tare_samples):  # fill the tare buffer in free space
+            robot.command(hover)
+        robot.tare()
+        res = run_descent(robot, config, target_xy=aim)
+    finally:
+        robot.close()
+    return TrialRecord(
+        index=index,
+        seed=trial_seed(seed, index),
+        d=d,
+        steady_wrench=np.full(6, np.nan) if res.steady_wrench is None else np.asarray(res.steady_wrench, dtype=float),
+        inserted=bool(res.inserted),
+        settle_time_s=math.nan if res.settle_time_s is None else float(res.settle_time_s),
+        reason=res.reason,
+        max_force_n=float(res.max_force_n),
+        timeseries=res.trace.as_dict(),
+    )
