@@ -324,7 +324,7 @@ class CartesianDMP:
         dt = _positive(self.dt if dt is None else dt, "dt")
         tau = _positive(self.tau_ if tau is None else tau, "tau")
         duration = _positive(tau if duration is None else duration, "duration")
-        n = int(math.ceil(duration / dt - 1e-9)) + 1
+        n = int(math.ceil(duration / dt - 1e-6)) + 1  # tolerate float drift in summed sample times
         p00, p01, p10, p11, r, rh = self._discretisation(dt, tau)
         # Forcing at every mid-step phase at once: (n-1, K) features times (K, 3) weights.
         s_mid = rh * r ** np.arange(n - 1, dtype=np.float64)

@@ -90,18 +90,18 @@ class Demonstration:
             )
         bad_t = ~np.isfinite(t)
         if bad_t.any():
-            raise DataError(f"{self.source}: sample {int(np.argmax(bad_t))}: time is not finite ({t[bad_t][0]})")
+            raise DataError(f"{self.source}: sample {int(np.argmax(bad_t))}: time is not finite ({float(t[bad_t][0])})")
         bad_p = ~np.isfinite(p)
         if bad_p.any():
             i, j = np.argwhere(bad_p)[0]
             raise DataError(
-                f"{self.source}: sample {int(i)}, {CSV_COLUMNS[1 + int(j)]}: position is not finite ({p[i, j]})"
+                f"{self.source}: sample {int(i)}, {CSV_COLUMNS[1 + int(j)]}: position is not finite ({float(p[i, j])})"
             )
         dt = np.diff(t)
         if (dt <= 0).any():
             i = int(np.argmax(dt <= 0)) + 1
             raise DataError(
-                f"{self.source}: sample {i}: time {t[i]!r} s is not after the previous {t[i - 1]!r} s "
+                f"{self.source}: sample {i}: time {float(t[i])!r} s is not after the previous {float(t[i - 1])!r} s "
                 "(times must strictly increase)"
             )
         object.__setattr__(self, "t", _ro(t))
@@ -218,8 +218,8 @@ class Demonstration:
         if (dt <= 0).any():
             k = int(np.argmax(dt <= 0)) + 1
             raise DataError(
-                f"{p} line {rows[1 + k][0]}, column t: time {data[k, 0]!r} s is not after the previous row's "
-                f"{data[k - 1, 0]!r} s (times must strictly increase)"
+                f"{p} line {rows[1 + k][0]}, column t: time {float(data[k, 0])!r} s is not after the previous row's "
+                f"{float(data[k - 1, 0])!r} s (times must strictly increase)"
             )
         return cls(t=data[:, 0], positions=data[:, 1:], source=str(p))
 
