@@ -126,8 +126,8 @@ class ContactConfig(_Section):
     quadrature_sectors: Annotated[int, Field(ge=16, le=4096)] = Field(
         360, description="angular sectors of the general (tilt/chamfer) foundation quadrature"
     )
-    path: Literal["auto", "general"] = Field(
-        "auto", description="auto: closed-form crescent when rotation is locked and unchamfered"
+    path: Literal["auto", "quadrature"] = Field(
+        "auto", description="auto: closed forms where exact; quadrature: always the polar quadrature (validation)"
     )
 
 
@@ -179,9 +179,9 @@ class SafetyConfig(_Section):
 class SteadyStateConfig(_Section):
     """Online quasi-static wrench detector (moving window)."""
 
-    window_s: PositiveFloat = 0.1
-    force_tolerance_n: PositiveFloat = Field(0.05, description="max |mean slope| * window, force")
-    torque_tolerance_nm: PositiveFloat = Field(0.002, description="same for torques")
+    window_s: PositiveFloat = 0.2
+    force_tolerance_n: PositiveFloat = Field(0.02, description="max change of the window mean, force")
+    torque_tolerance_nm: PositiveFloat = Field(0.0005, description="same for torques")
     min_contact_force_n: PositiveFloat = Field(1.0, description="|Fz| below this is free space")
 
 
@@ -212,6 +212,10 @@ class ModelConfig(_Section):
     noise_level: PositiveFloat = 0.1
     n_restarts_optimizer: Annotated[int, Field(ge=0, le=20)] = 1
     max_train_points: Annotated[int, Field(ge=10)] = 2000
+    anisotropic: bool = Field(True, description="one RBF length scale per wrench component (ARD)")
+    hyperopt_points: Annotated[int, Field(ge=10)] = Field(
+        400, description="hyperparameters are fitted on a seeded subsample of at most this many trials"
+    )
 
 
 class InsertionConfig(_Section):

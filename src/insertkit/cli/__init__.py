@@ -23,12 +23,35 @@ from insertkit.cli import evaluate_cmd as _evaluate_cmd  # noqa: E402,F401
 
 
 def main(argv: list[str] | None = None) -> None:
-    """Entry point of the ``insertkit`` script."""
+    """Entry point of the ``insertkit`` script.
+
+    Usage errors (unknown option, a non-number) and user errors print one line,
+    ``insertkit: error: ...``, on stderr and exit with code 2.
+    """
+    import typer
+
+    command = typer.main.get_command(app)
     try:
-        app(args=argv, prog_name="insertkit", standalone_mode=True)
+        rc = command.main(args=argv, prog_name="insertkit", standalone_mode=False)
     except InsertkitError as exc:
         print(f"insertkit: error: {exc}", file=sys.stderr)
         sys.exit(2)
+    except KeyboardInterrupt:
+        print("insertkit: interrupted", file=sys.stderr)
+        sys.exit(130)
+    except Exception as exc:
+        # click's (or typer's vendored click's) UsageError / ClickException: one line.
+        if hasattr(exc, "format_message") and isinstance(getattr(exc, "exit_code", None), int):
+            ctx = getattr(exc, "ctx", None)
+            where = f" (try '{ctx.command_path} --help')" if ctx is not None else ""
+            if exc.format_message():  # empty for "no arguments: show the help"
+                print(f"insertkit: error: {exc.format_message()}{where}", file=sys.stderr)
+            sys.exit(exc.exit_code)
+        if type(exc).__name__ == "Abort":
+            print("insertkit: aborted", file=sys.stderr)
+            sys.exit(130)
+        raise
+    sys.exit(rc if isinstance(rc, int) else 0)
 
 
 __all__ = ["app", "main"]

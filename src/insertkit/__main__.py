@@ -1,0 +1,5 @@
+"""``python -m insertkit``: the command line."""
+
+from insertkit.cli import main
+
+main()

@@ -1,0 +1,64 @@
+"""The accommodation controller and the descent on the simulated robot: physics against analysis."""
+
+import numpy as np
+import pytest
+
+from insertkit.config import Config
+from insertkit.control.descent import PHASE_CONTACT, run_descent
+from insertkit.sim import MujocoRobot
+
+
+def descend(cfg, dx, *, controller="gac", seconds=None, seed=0):
+    robot = MujocoRobot(cfg, seed=seed)
+    target = np.array(cfg.geometry.hole_xy_m) + [dx, 0.0]
+    robot.reset([target[0], target[1], cfg.descent.hover_height_m])
+    robot.tare()
+    res = run_descent(robot, cfg, target_xy=target, controller=controller, stop_on_steady=seconds is None, max_duration_s=seconds)
+    return robot, res
+
+
+@pytest.mark.parametrize(
+    "v,gamma,ka",
+    [(0.010, 0.5, 2.0e-6), (0.005, 0.3, 2.0e-6), (0.010, 0.65, 1.0e-6)],
+)
+def test_gac_steady_force_is_v_one_minus_gamma_over_ka(v, gamma, ka):
+    cfg = Config().with_updates(accommodation={"approach_speed_m_s": v, "gamma": gamma, "gain_m_per_n": ka})
+    _, res = descend(cfg, 0.006, seconds=6.0)
+    assert res.reason == "timeout"  # ran the whole 6 s on the rim, no fault
+    tail = res.trace.time_s > res.trace.time_s[-1] - 0.5
+    fz = res.trace.wrench[tail, 2].mean()
+    expected = v * (1 / 280) * (1 - gamma) / ka
+    assert fz == pytest.approx(expected, rel=0.02)
+    assert res.max_force_n < 1.3 * expected  # bounded transient
+
+
+def test_stiffness_controller_force_grows_as_v_kz():
+    cfg = Config()
+    _, res = descend(cfg, 0.006, controller="stiffness", seconds=6.0)
+    assert res.reason == "force_limit"  # the hard limit ends it, then it retracts
+    t, fz = res.trace.time_s, res.trace.wrench[:, 2]
+    sel = (fz > 3) & (fz < 25)
+    slope = np.polyfit(t[sel], fz[sel], 1)[0]
+    v, kz = cfg.accommodation.approach_speed_m_s, cfg.robot.stiffness_n_per_m[2]
+    assert slope == pytest.approx(v * kz, rel=0.05)
+
+
+def test_force_limit_retracts_with_reason():
+    cfg = Config().with_updates(safety={"force_limit_n": 5.0})
+    robot, res = descend(cfg, 0.006)
+    assert res.reason == "force_limit" and not res.inserted
+    assert res.max_force_n < 5.0 + 1.0  # caught within a tick or two
+    assert robot.read().position[2] >= cfg.descent.retract_height_m - 5e-4  # retracted above the plate
+
+
+def test_small_misalignment_inserts_and_large_rests_on_rim():
+    cfg = Config()
+    _, ok = descend(cfg, 0.0005)
+    assert ok.inserted and ok.reason == "inserted"
+    _, rim = descend(cfg, 0.004)
+    assert not rim.inserted and rim.reason == "steady"
+    assert abs(rim.final_position[2]) < 1e-3  # resting on the rim, not in the hole
+    assert rim.steady_wrench[2] == pytest.approx(cfg.accommodation.predicted_force_n(1 / 280), rel=0.03)
+    assert rim.steady_wrench[4] < 0  # dx > 0: the rim pushes up on the +x side -> My < 0
+    assert 0.5 < rim.settle_time_s < 5.0
+    assert (rim.trace.phase == PHASE_CONTACT).any()
