@@ -44,7 +44,7 @@ def test_stiffness_probe_hits_force_limit(tmp_path):
 @pytest.mark.parametrize(
     "args,needle",
     [
-        (["probe", "--dx", "abc"], "abc"),
+        (["probe", "--dx", "abc"], "--dx"),
         (["probe", "--controller", "pid"], "--controller"),
         (["probe", "--seconds", "-1"], "--seconds"),
         (["probe", "--dx", "nan"], "--dx"),
