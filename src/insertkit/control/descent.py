@@ -177,7 +177,8 @@ def run_descent(
         target_xy: (2,) where a straight descent aims (m); default: the current command's x, y.
         reference: (M, 3) reference positions at the control period (e.g. a DMP rollout)
             whose first row is the start; after its end the reference continues at
-            ``accommodation.approach_speed_m_s`` along -z.
+            ``accommodation.approach_speed_m_s`` along -z. The steady-state detector
+            is armed only in that constant-speed phase.
         controller: "gac" (eq. 1 on the configured axes) or "stiffness" (x_c = x_r).
         supervisor: the safety supervisor (a fresh one from config.safety by default).
         stop_on_steady: end the attempt when the contact settles.
@@ -225,7 +226,9 @@ def run_descent(
         if st.position[2] < -depth:
             reason, inserted = "inserted", True
             break
-        if det.update(t, w) and stop_on_steady:
+        # The quasi-static wrench is only meaningful once the reference advances at
+        # the constant speed v (paper, section V-B), i.e. after a DMP reference ends.
+        if k >= ref.shape[0] - 1 and det.update(t, w) and stop_on_steady:
             reason = "steady"
             break
         # Reference for the next tick: the given rows, then constant speed down.
