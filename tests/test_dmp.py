@@ -119,9 +119,13 @@ def test_integration_is_converged_at_the_control_rate(dmp: CartesianDMP, demo: D
 
 
 # ---------------------------------------------------------------------- stepwise
-def test_step_reproduces_rollout(dmp: CartesianDMP) -> None:
+def test_step_reproduces_rollout(demo: Demonstration) -> None:
     start, goal = np.array([0.03, 0.01, 0.07]), np.array([-0.02, 0.04, -0.008])
+    dmp = CartesianDMP().fit(demo)
+    dmp.reset(start, goal)  # stepping first, on a fresh fit
+    first = dmp.step()
     _, pos, vel = dmp.rollout(start, goal)
+    np.testing.assert_allclose(first, pos[1], atol=1e-12)
     dmp.reset(start, goal)
     assert dmp.phase == 1.0 and dmp.time_s == 0.0
     np.testing.assert_array_equal(dmp.position, start)
@@ -131,6 +135,16 @@ def test_step_reproduces_rollout(dmp: CartesianDMP) -> None:
     assert dmp.phase == pytest.approx(0.01)
     assert dmp.time_s == pytest.approx((len(pos) - 1) * DT)
     np.testing.assert_array_equal(dmp.goal, goal)
+
+
+def test_refit_with_new_parameters_is_not_stale(demo: Demonstration) -> None:
+    dmp = CartesianDMP().fit(demo)
+    a = dmp.rollout()[1]
+    dmp.alpha_z = 40.0
+    b = dmp.fit(demo).rollout()[1]
+    c = CartesianDMP(alpha_z=40.0).fit(demo).rollout()[1]
+    np.testing.assert_array_equal(b, c)
+    assert np.abs(a - b).max() > 0  # different parameters, a different (if close) motion
 
 
 def test_set_goal_during_execution_reaches_the_new_goal(dmp: CartesianDMP) -> None:
