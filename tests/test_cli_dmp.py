@@ -158,7 +158,10 @@ def test_bad_rollout_arguments_exit_2(tmp_path, skill: Path) -> None:
     code, _, stderr = run("dmp", "rollout", tmp_path / "none.json", "--goal", "0", "0", "0", "--csv", out)
     assert code == 2 and "skill file not found" in stderr
     code, _, stderr = run("dmp", "rollout", skill, "--goal", "0", "0", "0", "--csv", tmp_path / "no" / "o.csv")
+    assert code == 2 and "cannot write" in stderr and "does not exist" in stderr
+    code, _, stderr = run("dmp", "rollout", skill, "--goal", "0", "0", "0", "--csv", out, "--plot", tmp_path / "no" / "p.png")
     assert code == 2 and "cannot write" in stderr
+    assert not out.exists()  # checked before anything was written
     assert run("dmp", "fit", skill, "--out", out, "--n-basis", "1")[0] == 2
     assert not out.exists()
 
@@ -177,6 +180,8 @@ def test_demo_command_on_the_simulated_robot(tmp_path) -> None:
     assert np.linalg.norm(d.goal[:2] - cfg.geometry.hole_xy_m) < cfg.geometry.clearance_m
     assert png.read_bytes()[:8] == PNG_MAGIC
     assert "below the surface" in stdout
+    code, _, stderr = run("demo", "--out", tmp_path / "no" / "d.csv")
+    assert code == 2 and "does not exist" in stderr
     # and the demonstration is a skill
     skill = tmp_path / "skill.json"
     assert run("dmp", "fit", csv, "--out", skill)[0] == 0

@@ -15,7 +15,14 @@ from insertkit.config import Config
 from insertkit.errors import DataError
 from insertkit.learning.demonstration import Demonstration, scripted_demonstration
 
-__all__ = ["plot_trajectories", "record_demonstration"]
+__all__ = ["check_output_paths", "plot_trajectories", "record_demonstration"]
+
+
+def check_output_paths(*paths: Path | None) -> None:
+    """Fail before any work if an output file's folder does not exist (DataError)."""
+    for path in paths:
+        if path is not None and not path.parent.is_dir():
+            raise DataError(f"cannot write {path}: folder {path.parent} does not exist")
 
 
 def record_demonstration(config: Config, *, seed: int) -> Demonstration:
@@ -89,6 +96,7 @@ def demo(
     top surface is z = 0.
     """
     cfg = get_config(config)
+    check_output_paths(out, plot)
     s = cfg.seed if seed is None else seed
     d = record_demonstration(cfg, seed=s)
     d.to_csv(out)

@@ -9,7 +9,7 @@ import numpy as np
 import typer
 
 from insertkit.cli._app import ConfigOption, app, get_config, user_errors
-from insertkit.cli.demo_cmd import plot_trajectories
+from insertkit.cli.demo_cmd import check_output_paths, plot_trajectories
 from insertkit.config import Config
 from insertkit.control.dmp import CartesianDMP
 from insertkit.errors import DataError
@@ -41,6 +41,7 @@ def fit(
 ) -> None:
     """Fit one DMP per Cartesian axis to one or several demonstrations (their average motion)."""
     cfg = get_config(config)
+    check_output_paths(out)
     ds = load_demonstrations(demos)
     skill = fit_skill(ds, cfg, n_basis=n_basis)
     skill.save(out)
@@ -67,6 +68,7 @@ def rollout(
 ) -> None:
     """Integrate the skill at the control rate from START to GOAL (metres, SI)."""
     get_config(config)  # validates --config like every command; the skill carries its own parameters
+    check_output_paths(csv, plot)
     dmp = CartesianDMP.load(skill)
     if tau is not None and not (np.isfinite(tau) and tau > 0):
         raise DataError(f"--tau must be a positive number of seconds (got {tau})")

@@ -516,7 +516,7 @@ class CartesianDMP:
             os.replace(tmp, p)
         except OSError as exc:
             tmp.unlink(missing_ok=True)
-            raise ModelError(f"cannot write skill file {p}: {exc}") from None
+            raise ModelError(f"cannot write skill file {p}: {exc.strerror or exc}") from None
 
     @classmethod
     def from_dict(cls, data: Any, *, source: str = "skill") -> CartesianDMP:

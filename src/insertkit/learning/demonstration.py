@@ -160,7 +160,7 @@ class Demonstration:
             os.replace(tmp, p)
         except OSError as exc:
             tmp.unlink(missing_ok=True)
-            raise DataError(f"cannot write demonstration file {p}: {exc}") from None
+            raise DataError(f"cannot write demonstration file {p}: {exc.strerror or exc}") from None
 
     @classmethod
     def from_csv(cls, path: str | os.PathLike[str]) -> Demonstration:
