@@ -167,10 +167,6 @@ def test_bad_rollout_arguments_exit_2(tmp_path, skill: Path) -> None:
 
 
 def test_demo_command_on_the_simulated_robot(tmp_path) -> None:
-    try:
-        from insertkit.sim import MujocoRobot  # noqa: F401
-    except ImportError:
-        pytest.skip("insertkit.sim.MujocoRobot has not landed yet")
     csv, png = tmp_path / "demo.csv", tmp_path / "demo.png"
     code, stdout, stderr = run("demo", "--out", csv, "--seed", "3", "--plot", png)
     assert code == 0, stderr

@@ -261,18 +261,16 @@ def test_teacher_honours_hole_position_and_depth() -> None:
     np.testing.assert_allclose(d.goal, [0.03, 0.02, -0.012], atol=1e-9)
 
 
-def _mujoco_robot():  # noqa: ANN202
-    try:
-        from insertkit.sim import MujocoRobot
-    except ImportError:
-        pytest.skip("insertkit.sim.MujocoRobot has not landed yet")
-    return MujocoRobot
+@pytest.mark.parametrize(
+    "updates",
+    [{}, {"geometry": {"hole_xy_m": (0.03, 0.02)}, "demo": {"start_position_m": (0.03, 0.02, 0.05)}}],
+    ids=["default", "moved-hole-start-above-it"],
+)
+def test_teacher_on_the_simulated_robot_puts_the_peg_in_the_hole(updates: dict) -> None:
+    from insertkit.sim import MujocoRobot
 
-
-def test_teacher_on_the_simulated_robot_puts_the_peg_in_the_hole() -> None:
-    mujoco_robot = _mujoco_robot()
-    cfg = Config()
-    robot = mujoco_robot(cfg, seed=0)
+    cfg = Config().with_updates(**updates)
+    robot = MujocoRobot(cfg, seed=0)
     robot.reset(list(cfg.demo.start_position_m))
     d = scripted_demonstration(robot, cfg, seed=0)
     robot.close()

@@ -394,7 +394,7 @@ class CartesianDMP:
         self._running = True
 
     def _set_wa(self) -> None:
-        # Weights times amplitude, pre-divided by alpha_z*beta_z: the step then gives e* directly.
+        # Weights times the amplitude a (g - y0, or 1 m on an unscaled axis), set once per goal.
         self._wa = self.weights_ * self._amplitude(self._y0, self._g)[:, None]
 
     def set_goal(self, goal: ArrayLike) -> None:
