@@ -1,0 +1,334 @@
+"""The whole paper in one call: demonstration -> DMP -> exploration -> GP models -> Table II.
+
+:func:`reproduce` runs, on the simulated robot, every stage of the paper and writes
+into ``out_dir``:
+
+* ``demo.csv`` (the scripted demonstration), ``skill.json`` (the DMP),
+* ``data.h5`` (exploration trials), ``model/`` (the GP models),
+* ``fig3.png`` (GAC against a stiffness controller on the rim), ``fig5.png``,
+  ``fig6.png``, ``learning_curve.png`` (model report), ``insertion_traces.png``
+  (the peg's path over the hole with each attempt), ``dmp.png`` (demonstration and a
+  generalised rollout),
+* ``REPORT.md`` (Table I, Table II beside the paper's numbers, the figures) and
+  ``results.json`` (every number in the report).
+
+Stages whose outputs exist are reused (the exploration dataset resumes), so an
+interrupted run continues where it stopped.
+"""
+
+from __future__ import annotations
+
+import json
+import platform
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from insertkit import __version__
+from insertkit.config import Config
+
+__all__ = ["PAPER_TABLE_I", "PAPER_TABLE_II", "ReproduceCounts", "reproduce", "write_report"]
+
+PAPER_TABLE_I = {"x": 0.97, "y": 1.0}
+PAPER_TABLE_II = {
+    ("moving-hole", "lfd+sl"): (48, 50),
+    ("moving-hole", "lfd"): (0, 50),
+    ("error-added", "lfd+sl"): (79, 80),
+    ("error-added", "lfd"): (0, 80),
+}
+
+
+@dataclass(frozen=True)
+class ReproduceCounts:
+    """How many trials each stage runs."""
+
+    exploration_trials: int = 1200
+    moving_hole_trials: int = 50
+    error_added_trials: int = 80
+
+    @classmethod
+    def quick(cls) -> ReproduceCounts:
+        return cls(exploration_trials=200, moving_hole_trials=20, error_added_trials=20)
+
+
+Log = Callable[[str], None]
+
+
+def _probe_fig3(config: Config, path: Path) -> dict[str, Any]:
+    """Fig. 3: the same descent onto the rim with the GAC and with a plain stiffness controller."""
+    from insertkit.cli.probe_cmd import probe_once
+    from insertkit.evaluation.figures import plot_wrench_traces
+
+    d = (0.004, 0.003)
+    gac = probe_once(config, dx_m=d[0], dy_m=d[1], controller="gac", seconds=6.0)
+    stiff = probe_once(config, dx_m=d[0], dy_m=d[1], controller="stiffness", seconds=6.0)
+    pred = config.accommodation.predicted_force_n(1.0 / config.robot.control_rate_hz)
+    plot_wrench_traces(
+        {"accommodation (GAC)": (gac.trace.time_s, gac.trace.wrench), "stiffness only": (stiff.trace.time_s, stiff.trace.wrench)},
+        path,
+        predicted_force_n=pred,
+        force_limit_n=config.safety.force_limit_n,
+        title="Fig. 3: contact wrench on the rim, d = (4, 3) mm",
+    )
+    tail = gac.trace.time_s > gac.trace.time_s[-1] - 0.5
+    return {
+        "misalignment_m": list(d),
+        "gac_final_fz_n": float(gac.trace.wrench[tail, 2].mean()),
+        "predicted_force_n": pred,
+        "gac_settle_time_s": gac.settle_time_s,
+        "gac_max_force_n": gac.max_force_n,
+        "stiffness_reason": stiff.reason,
+        "stiffness_max_force_n": stiff.max_force_n,
+    }
+
+
+def _insertion_traces(doc: dict[str, Any], config: Config, path: Path, n: int = 20) -> None:
+    from insertkit.evaluation.figures import plot_insertion_traces
+
+    runs = []
+    for trial in doc["per_trial"][:n]:
+        hole = np.asarray(trial["hole_xy_m"])
+        xy = [np.asarray(a["aim_xy_m"]) - hole for a in trial["attempt_log"]]
+        runs.append({"attempt_xy": np.array(xy), "success": trial["success"]})
+    plot_insertion_traces(
+        runs,
+        path,
+        hole_radius_m=config.geometry.hole_radius_m,
+        peg_radius_m=config.geometry.peg_radius_m,
+        title=f"LfD+SL, {doc['protocol']}: aim of each attempt (first {len(runs)} trials)",
+    )
+
+
+def reproduce(
+    out_dir: str | Path,
+    config: Config,
+    *,
+    counts: ReproduceCounts,
+    workers: int,
+    seed: int | None = None,
+    log: Log = print,
+) -> dict[str, Any]:
+    """Run the paper end to end; return the results document (also written to results.json)."""
+    from insertkit.control.dmp import CartesianDMP
+    from insertkit.evaluation.protocols import run_protocol
+    from insertkit.learning.collection import collect
+    from insertkit.learning.dataset import read_steady
+    from insertkit.learning.demonstration import Demonstration, scripted_demonstration
+    from insertkit.learning.models import MisalignmentModel
+    from insertkit.sim import MujocoRobot
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    s = config.seed if seed is None else seed
+    t_all = time.perf_counter()
+    timings: dict[str, float] = {}
+    results: dict[str, Any] = {"library_version": __version__, "seed": s, "counts": counts.__dict__}
+
+    # 1. Demonstration and DMP.
+    t = time.perf_counter()
+    demo_path, skill_path = out / "demo.csv", out / "skill.json"
+    if demo_path.exists():
+        demo = Demonstration.from_csv(demo_path)
+    else:
+        robot = MujocoRobot(config, seed=s)
+        robot.reset(config.demo.start_position_m)
+        demo = scripted_demonstration(robot, config, seed=s)
+        demo.to_csv(demo_path)
+    skill = CartesianDMP.from_config(config.dmp).fit(demo)
+    skill.save(skill_path)
+    results["dmp"] = {"demo_duration_s": demo.duration_s, "reproduction_rmse_m": skill.reproduction_rmse(demo)}
+    _plot_dmp(skill, demo, config, out / "dmp.png")
+    timings["demo_and_dmp_s"] = time.perf_counter() - t
+    log(f"demonstration {demo.duration_s:.1f} s, DMP reproduces it to {1e3 * results['dmp']['reproduction_rmse_m']:.3f} mm RMSE")
+
+    # 2. Fig. 3.
+    t = time.perf_counter()
+    results["fig3"] = _probe_fig3(config, out / "fig3.png")
+    timings["fig3_s"] = time.perf_counter() - t
+
+    # 3. Exploration data.
+    t = time.perf_counter()
+    data_path = out / "data.h5"
+    collect(config, out=data_path, trials=counts.exploration_trials, workers=workers, seed=s, progress=True)
+    timings["collect_s"] = time.perf_counter() - t
+    data = read_steady(data_path)
+    results["exploration"] = {
+        "trials": len(data),
+        "inserted": int(data.inserted.sum()),
+        "median_settle_time_s": float(np.nanmedian(data.settle_time_s)),
+        "reasons": {r: int((data.reason == r).sum()) for r in sorted(set(data.reason.tolist()))},
+    }
+
+    # 4. Models and the model report (Table I, Fig. 5, Fig. 6, learning curve).
+    t = time.perf_counter()
+    keep = ~data.inserted & np.all(np.isfinite(data.wrench), axis=1)
+    model = MisalignmentModel(config.model, random_state=s).fit(data.wrench[keep], data.d[keep])
+    model_dir = out / "model"
+    model.save(model_dir)
+    timings["train_s"] = time.perf_counter() - t
+    t = time.perf_counter()
+    results["model_report"] = _model_report(data, config, out, s)
+    timings["model_report_s"] = time.perf_counter() - t
+    acc = results["model_report"].get("sign_accuracy", {})
+    log(f"direction accuracy x {acc.get('x', float('nan')):.3f}, y {acc.get('y', float('nan')):.3f}")
+
+    # 5. Table II.
+    t = time.perf_counter()
+    table: dict[str, Any] = {}
+    for protocol, n in (("moving-hole", counts.moving_hole_trials), ("error-added", counts.error_added_trials)):
+        for controller in ("lfd+sl", "lfd"):
+            doc = run_protocol(
+                config,
+                model_dir=model_dir,
+                skill_path=skill_path,
+                protocol=protocol,
+                controller=controller,
+                trials=n,
+                seed=s,
+                workers=workers,
+            )
+            (out / f"table2_{protocol}_{controller.replace('+', '_')}.json").write_text(json.dumps(doc, indent=2) + "\n")
+            if controller == "lfd+sl" and protocol == "error-added":
+                _insertion_traces(doc, config, out / "insertion_traces.png")
+            table[f"{protocol}/{controller}"] = {k: v for k, v in doc.items() if k != "per_trial"}
+            log(f"{protocol:12s} {controller:7s} {doc['successes']}/{doc['trials']}")
+    results["table2"] = table
+    timings["table2_s"] = time.perf_counter() - t
+    timings["total_s"] = time.perf_counter() - t_all
+    results["timings"] = timings
+    results["machine"] = {"platform": platform.platform(), "python": platform.python_version(), "workers": workers}
+    (out / "results.json").write_text(json.dumps(results, indent=2, default=_json_default) + "\n")
+    write_report(out / "REPORT.md", results, config)
+    return results
+
+
+def _json_default(o: Any) -> Any:
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    raise TypeError(f"not JSON serialisable: {type(o)}")
+
+
+def _plot_dmp(skill: Any, demo: Any, config: Config, path: Path) -> None:
+    """Demonstration and a rollout to a goal 3 cm away, per axis."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    goal = np.asarray(skill.goal_) + np.array([0.03, -0.02, 0.0])
+    t, pos, _ = skill.rollout(demo.start, goal)
+    fig, axes = plt.subplots(3, 1, figsize=(7, 6), sharex=True)
+    for j, ax in enumerate(axes):
+        ax.plot(demo.t, demo.positions[:, j] * 1e3, label="demonstration")
+        ax.plot(t, pos[:, j] * 1e3, "--", label="DMP to a new goal (+30, -20 mm)")
+        ax.set_ylabel(f"{'xyz'[j]} [mm]")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
+    axes[-1].set_xlabel("time [s]")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _model_report(data: Any, config: Config, out: Path, seed: int) -> dict[str, Any]:
+    from insertkit.learning.model_report import write_model_report
+
+    return write_model_report(data, config=config, out_dir=out, seed=seed)
+
+
+def _fmt_rate(entry: dict[str, Any]) -> str:
+    lo, hi = entry["success_rate_ci95"]
+    return f"{entry['successes']}/{entry['trials']} ({100 * lo:.0f}-{100 * hi:.0f}%)"
+
+
+def write_report(path: Path, results: dict[str, Any], config: Config) -> None:
+    """REPORT.md: Table I, Table II beside the paper, and the figures."""
+    mr = results.get("model_report", {})
+    acc = mr.get("sign_accuracy", {})
+    t2 = results["table2"]
+    f3 = results["fig3"]
+    ex = results["exploration"]
+    lines = [
+        "# insertkit: reproduction of Jha et al., ECC 2022",
+        "",
+        f"insertkit {results['library_version']}, seed {results['seed']}, simulated robot (MuJoCo), "
+        f"{results['machine']['platform']}, {results['machine']['workers']} workers; "
+        f"total wall time {results['timings']['total_s'] / 60:.1f} min.",
+        "",
+        "## Table I: direction of the misalignment (held-out accuracy of the GP classifiers)",
+        "",
+        "| axis | ours | paper |",
+        "|---|---|---|",
+        f"| X | {acc.get('x', float('nan')):.3f} | {PAPER_TABLE_I['x']:.2f} |",
+        f"| Y | {acc.get('y', float('nan')):.3f} | {PAPER_TABLE_I['y']:.2f} |",
+        "",
+        f"Trained on {ex['trials'] - ex['inserted']} non-inserted exploration trials out of {ex['trials']} "
+        f"(misalignment uniform in [-R, R]^2, R = {1e3 * config.exploration_radius_m:.0f} mm; median settle time "
+        f"{ex['median_settle_time_s']:.2f} s).",
+        "",
+        "## Table II: insertion success (95% Wilson interval)",
+        "",
+        "| experiment | LfD+SL (ours) | LfD+SL (paper) | LfD (ours) | LfD (paper) |",
+        "|---|---|---|---|---|",
+    ]
+    for protocol, name in (("moving-hole", "Moving the hole"), ("error-added", "Error added at known location")):
+        ps, pn = PAPER_TABLE_II[(protocol, "lfd+sl")]
+        ls_, ln = PAPER_TABLE_II[(protocol, "lfd")]
+        lines.append(
+            f"| {name} | {_fmt_rate(t2[f'{protocol}/lfd+sl'])} | {ps}/{pn} | {_fmt_rate(t2[f'{protocol}/lfd'])} | {ls_}/{ln} |"
+        )
+    lines += ["", "| run | attempts (mean / max) | robot time per trial, s (median / max) | max contact force, N | failures |", "|---|---|---|---|---|"]
+    for key, e in t2.items():
+        fails = ", ".join(f"{k} {v}" for k, v in e["reasons"].items() if k != "inserted") or "none"
+        lines.append(
+            f"| {key} | {e['attempts']['mean']:.2f} / {e['attempts']['max']} | {e['robot_time_s']['median']:.1f} / "
+            f"{e['robot_time_s']['max']:.1f} | {e['max_force_n']:.1f} | {fails} |"
+        )
+    lines += [
+        "",
+        f"The hard force limit is {config.safety.force_limit_n:.0f} N.",
+        "",
+        "## Fig. 3: the accommodation controller bounds the contact force",
+        "",
+        f"Steady Fz with the GAC {f3['gac_final_fz_n']:.2f} N against v T (1 - gamma) / K_a = "
+        f"{f3['predicted_force_n']:.2f} N; the stiffness controller's force grows until the {config.safety.force_limit_n:.0f} N "
+        f"limit ends the attempt ({f3['stiffness_reason']}).",
+        "",
+        "![Fig. 3](fig3.png)",
+        "",
+        "## Fig. 5: steady wrench against the misalignment",
+        "",
+        "![Fig. 5](fig5.png)",
+        "",
+        "## Fig. 6: regression error against the misalignment magnitude",
+        "",
+        "![Fig. 6](fig6.png)",
+        "",
+        "## Learning curve: direction accuracy against the number of exploration trials",
+        "",
+        "![learning curve](learning_curve.png)",
+        "",
+        "## Insertion traces",
+        "",
+        "![insertion traces](insertion_traces.png)",
+        "",
+        "## The DMP",
+        "",
+        f"The DMP reproduces the {results['dmp']['demo_duration_s']:.1f} s demonstration to "
+        f"{1e3 * results['dmp']['reproduction_rmse_m']:.3f} mm RMSE.",
+        "",
+        "![DMP](dmp.png)",
+        "",
+        "## Timings (wall clock)",
+        "",
+        "| stage | s |",
+        "|---|---|",
+    ]
+    lines += [f"| {k.removesuffix('_s')} | {v:.1f} |" for k, v in results["timings"].items()]
+    path.write_text("\n".join(lines) + "\n")
