@@ -269,7 +269,7 @@ def test_agrees_with_movement_primitives(demo: Demonstration) -> None:
     mp_dmp = _movement_primitives_dmp()
     k = 30
     ours = CartesianDMP(n_basis=k, basis_overlap=0.8, regularization=0.0).fit(demo)
-    ref = mp_dmp(n_dims=3, execution_time=demo.duration_s, dt=DT, n_weights_per_dim=k, int_dt=1e-4)
+    ref = mp_dmp(n_dims=3, execution_time=demo.duration_s, dt=DT, n_weights_per_dim=k, int_dt=5e-5)
     ref.imitate(demo.t, demo.positions)
     amp = demo.goal - demo.start
     w_ref = ref.forcing_term.weights_.copy()
@@ -281,7 +281,8 @@ def test_agrees_with_movement_primitives(demo: Demonstration) -> None:
         t, y, _ = ours.rollout(start, goal, tau=demo.duration_s)
         n = min(len(t), len(t_ref))
         np.testing.assert_allclose(t[:n], t_ref[:n], atol=1e-9)
-        assert np.abs(y[:n] - y_ref[:n]).max() < 0.01e-3  # 10 micrometres
+        # 10 um; its Euler error at a 50 us internal step is ~4-5 um of that
+        assert np.abs(y[:n] - y_ref[:n]).max() < 0.01e-3
 
 
 def _step_functions() -> dict:
