@@ -24,6 +24,7 @@ The controller sees numbers only: it never imports the simulator.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -71,6 +72,8 @@ class AccommodationController:
         self.gamma = float(gamma)
         self.gain = k
         self.mask = axis_mask(axes)
+        self._maskf = self.mask.astype(float)
+        self._passthrough = ~self.mask
         self.max_correction_per_tick = float(max_correction_per_tick)
         self._s = np.zeros(6)
         self._xc = np.zeros(6)
@@ -104,15 +107,22 @@ class AccommodationController:
         """
         xr = np.asarray(reference, dtype=float)
         f = np.asarray(wrench, dtype=float)
-        if not (np.all(np.isfinite(xr)) and np.all(np.isfinite(f))):
+        # One reduction each: a NaN or inf anywhere makes the sum non-finite.
+        if not (math.isfinite(xr.sum()) and math.isfinite(f.sum())):
             raise ValueError("accommodation update needs a finite reference and wrench")
-        dxr = xr - self._xr_prev
-        self._xr_prev = xr.copy()
-        self._s = np.where(self.mask, self.gamma * self._s + f, 0.0)
-        corr = np.clip(self.gain * self._s, -self.max_correction_per_tick, self.max_correction_per_tick)
-        # Accommodated axes integrate eq. (1); the others track the reference exactly.
-        self._xc = np.where(self.mask, self._xc + dxr + corr, xr)
-        return self._xc.copy()
+        s, xc = self._s, self._xc
+        s *= self.gamma
+        s += f
+        s *= self._maskf  # unaccommodated axes keep no integral
+        corr = self.gain * s
+        np.clip(corr, -self.max_correction_per_tick, self.max_correction_per_tick, out=corr)
+        xc += xr
+        xc -= self._xr_prev
+        xc += corr
+        # Unaccommodated axes track the reference exactly.
+        np.copyto(xc, xr, where=self._passthrough)
+        self._xr_prev[:] = xr
+        return xc.copy()
 
     def predicted_force(self, speed: float, period_s: float, axis: int = 2) -> float:
         """Steady |f| = v*T*(1-gamma)/K_a on ``axis`` for reference speed ``speed`` (m/s)."""

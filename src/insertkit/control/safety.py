@@ -62,11 +62,12 @@ class SafetySupervisor:
         if self.fault is not None:
             return self.fault
         w = state.wrench
+        # One reduction per array: a NaN or inf anywhere makes the sum non-finite.
         if not (
             math.isfinite(state.time_s)
-            and np.all(np.isfinite(w))
-            and np.all(np.isfinite(state.position))
-            and np.all(np.isfinite(state.orientation))
+            and math.isfinite(w.sum())
+            and math.isfinite(state.position.sum())
+            and math.isfinite(state.orientation.sum())
         ):
             return self._latch("nan", "non-finite wrench or pose from the robot")
         if self._last_seq is not None and state.seq == self._last_seq:
@@ -80,10 +81,11 @@ class SafetySupervisor:
             return self._latch("saturated", "F/T sensor saturated")
         if state.health & (Health.SENSOR_FAULT | Health.PROTECTIVE_STOP):
             return self._latch("sensor_fault", f"robot health flags {state.health!r}")
-        f = math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
+        fx, fy, fz, mx, my, mz = w.tolist()
+        f = math.sqrt(fx * fx + fy * fy + fz * fz)
         if f > self.config.force_limit_n:
             return self._latch("force_limit", f"|F| = {f:.1f} N > {self.config.force_limit_n} N")
-        m = math.sqrt(w[3] * w[3] + w[4] * w[4] + w[5] * w[5])
+        m = math.sqrt(mx * mx + my * my + mz * mz)
         if m > self.config.torque_limit_nm:
             return self._latch("force_limit", f"|M| = {m:.2f} N*m > {self.config.torque_limit_nm} N*m")
         return None

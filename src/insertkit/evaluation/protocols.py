@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from insertkit.config import Config
+from insertkit.config import Config, FaultConfig
 from insertkit.control.insertion import insert
 from insertkit.evaluation.camera import PROTOCOLS, Camera
 
@@ -80,7 +80,11 @@ def run_trial(
     trial: int,
     robot_factory: Callable[[Config, int], Any] | None = None,
 ) -> TrialOutcome:
-    """Run one insertion trial on the simulated robot (or ``robot_factory(config, seed)``)."""
+    """Run one insertion trial on the simulated robot (or ``robot_factory(config, seed)``).
+
+    With a non-default ``config.faults`` the simulated robot is wrapped in a
+    :class:`~insertkit.faults.FaultyRobot` that injects those faults.
+    """
     if protocol not in PROTOCOLS:
         raise ValueError(f"unknown protocol {protocol!r}; allowed: {PROTOCOLS}")
     if controller not in CONTROLLERS:
@@ -97,6 +101,10 @@ def run_trial(
         from insertkit.sim import MujocoRobot
 
         robot = MujocoRobot(config, seed=sensor_seed)
+        if config.faults != FaultConfig():  # faults configured: inject them (issue 6)
+            from insertkit.faults import FaultyRobot
+
+            robot = FaultyRobot(robot, config.faults, seed=sensor_seed ^ 0x5EED)
     else:
         robot = robot_factory(config, sensor_seed)
     robot.reset(config.demo.start_position_m, hole_xy=hole)
