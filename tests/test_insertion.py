@@ -1,0 +1,86 @@
+"""The LfD and LfD+SL insertion strategies on the simulated robot."""
+
+import numpy as np
+import pytest
+
+from insertkit.control.insertion import insert
+from insertkit.sim import MujocoRobot
+
+
+def run(p, err, controller, config=None, model=None, seed=0):
+    cfg = config or p.config
+    robot = MujocoRobot(cfg, seed=seed)
+    robot.reset(cfg.demo.start_position_m)
+    goal = [err[0], err[1], p.skill.goal_[2]]
+    return insert(robot, cfg, goal_estimate=goal, skill=p.skill, model=model or p.model, controller=controller)
+
+
+@pytest.mark.parametrize("err", [(0.006, -0.004), (-0.008, 0.007), (0.002, 0.009)])
+def test_lfd_sl_inserts_where_lfd_rests_on_the_rim(pipeline, err):
+    lfd = run(pipeline, err, "lfd")
+    assert not lfd.success and lfd.reason == "not_inserted" and lfd.n_attempts == 1
+    sl = run(pipeline, err, "lfd+sl")
+    assert sl.success and sl.reason == "inserted"
+    assert 2 <= sl.n_attempts <= 10
+    assert sl.max_force_n < pipeline.config.safety.force_limit_n
+    # every failed attempt logged its wrench, prediction and step
+    for a in sl.attempts[:-1]:
+        assert len(a.steady_wrench) == 6 and len(a.sign_prob) == 2 and len(a.step_m) == 2
+    # the aim moved towards the true hole (at the origin)
+    assert np.hypot(*sl.attempts[-1].aim_xy_m) < np.hypot(*err)
+
+
+def test_lfd_inserts_with_the_true_goal(pipeline):
+    res = run(pipeline, (0.0, 0.0), "lfd")
+    assert res.success and res.n_attempts == 1
+
+
+class Adversary:
+    """A model that always points the wrong way: the loop must give up, not wander."""
+
+    def __init__(self, true_d_sign):
+        self.s = np.asarray(true_d_sign, float)
+
+    def predict(self, wrench):
+        return -self.s * 0.005, np.full(2, 1e-3), np.where(self.s > 0, 0.0, 1.0)
+
+
+def test_wrong_model_diverges_and_stops_within_15_mm(pipeline):
+    res = run(pipeline, (0.005, 0.005), "lfd+sl", model=Adversary([1, 1]))
+    assert not res.success and res.reason == "diverged"
+    aims = np.array([a.aim_xy_m for a in res.attempts])
+    assert np.all(np.hypot(*(aims - aims[0]).T) <= pipeline.config.insertion.max_divergence_m)
+
+
+def test_max_attempts(pipeline):
+    cfg = pipeline.config.with_updates(insertion={"max_attempts": 2})
+    res = run(pipeline, (0.009, -0.009), "lfd+sl", config=cfg)
+    assert not res.success and res.reason == "max_attempts" and res.n_attempts == 2
+
+
+def test_step_shrinks_when_the_sign_flips(pipeline):
+    class Flipper:
+        def __init__(self):
+            self.k = 0
+
+        def predict(self, wrench):
+            self.k += 1
+            p = 1.0 if self.k % 2 else 0.0
+            return np.zeros(2), np.ones(2), np.array([p, p])
+
+    cfg = pipeline.config.with_updates(insertion={"max_attempts": 4})
+    res = run(pipeline, (0.006, 0.006), "lfd+sl", config=cfg, model=Flipper())
+    steps = [abs(a.step_m[0]) for a in res.attempts if a.step_m]
+    assert steps[0] == pytest.approx(0.002) and steps[1] == pytest.approx(0.001) and steps[2] == pytest.approx(0.0005)
+
+
+def test_regression_strategy_inserts(pipeline):
+    cfg = pipeline.config.with_updates(insertion={"strategy": "regression"})
+    res = run(pipeline, (-0.007, 0.004), "lfd+sl", config=cfg)
+    assert res.success
+
+
+def test_lfd_sl_needs_a_model(pipeline):
+    robot = MujocoRobot(pipeline.config, seed=0)
+    with pytest.raises(ValueError):
+        insert(robot, pipeline.config, goal_estimate=[0, 0, -0.008], controller="lfd+sl")
