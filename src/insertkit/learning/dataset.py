@@ -318,7 +318,7 @@ def _open_h5(path: Path, mode: str = "r") -> h5py.File:
         return h5py.File(path, mode, libver=_LIBVER) if mode != "r" else h5py.File(path, "r")
     except OSError as exc:
         msg = str(exc)
-        if "lock" in msg.lower() or getattr(exc, "errno", None) in (errno.EAGAIN, errno.EWOULDBLOCK):
+        if "unable to lock file" in msg.lower() or getattr(exc, "errno", None) in (errno.EAGAIN, errno.EWOULDBLOCK):
             raise DataError(f"{path} is open for writing in another process (a running collect?)") from None
         if "truncated" in msg:
             raise DataError(f"{path} is truncated ({msg}){_repair_hint(path)}") from None
@@ -473,8 +473,13 @@ def _summary_from_groups(trials: h5py.Group) -> np.ndarray:
     return np.array(rows, dtype=_SUMMARY_DTYPE) if rows else np.zeros(0, dtype=_SUMMARY_DTYPE)
 
 
-def _load_summary(f: h5py.File, path: Path) -> np.ndarray:
-    """The summary rows sorted by index, checked against the groups (rebuilt when they differ)."""
+def _load_summary(f: h5py.File, path: Path, *, verify: bool = False) -> np.ndarray:
+    """The summary rows sorted by index, checked against the groups (rebuilt when they differ).
+
+    ``verify`` (after a writer was killed) also opens every listed trial's group and checks
+    its attributes and series lengths, and reads the last-written trial in full: a kill during
+    an HDF5 flush can leave a trial listed whose group is torn. Raises DataError then.
+    """
     try:
         trials = f["trials"]
         names = list(trials.keys())
@@ -486,6 +491,22 @@ def _load_summary(f: h5py.File, path: Path) -> np.ndarray:
         table = None  # a torn summary: rebuilt from the groups below
     if table is None or table.shape[0] != len(names) or set(table["index"].tolist()) != {int(n) for n in names}:
         table = _summary_from_groups(trials)  # stale or torn summary: the groups decide
+    if verify:
+        for k, i in enumerate(table["index"].tolist()):
+            name = _trial_name(int(i))
+            try:
+                g = trials[name]
+                meta = _read_group_meta(g, name)
+                lengths = {g[ts].shape[0] for ts in TIMESERIES}
+                if len(lengths) != 1 or not np.array_equal(np.asarray(meta["d"]), table["d"][k]):
+                    raise ValueError("inconsistent")
+                if k == table.shape[0] - 1:
+                    _read_group(g, name)  # the trial written last: data and checksums too
+            except (KeyError, OSError, RuntimeError, ValueError) as exc:
+                raise DataError(
+                    f"{path} was left mid-write by a killed collection and trial {i} is torn ({exc})"
+                    f"{_repair_hint(path)} (every finished trial is kept there)"
+                ) from None
     return np.sort(table, order="index")
 
 
@@ -495,7 +516,9 @@ def _load_summary(f: h5py.File, path: Path) -> np.ndarray:
 def read_steady(path: str | Path) -> SteadyData:
     """Read the steady-state table of every trial of dataset ``path``, sorted by trial index.
 
-    Reads the summary table (one compound dataset), so 1200 trials take milliseconds.
+    Reads the summary table (one compound dataset), so 1200 trials take milliseconds. If the
+    file's journal says its writer was killed (``<file>.journal/dirty``), every trial is also
+    checked (about 0.3 ms each), so a trial torn by the kill is reported, never returned.
 
     Raises:
         DataError: the file is missing, empty, truncated, not HDF5, not an insertkit
@@ -504,7 +527,7 @@ def read_steady(path: str | Path) -> SteadyData:
     p = Path(path)
     with _open_h5(p) as f:
         attrs = _check_header(f, p)
-        table = _load_summary(f, p)
+        table = _load_summary(f, p, verify=(journal_path(p) / "dirty").exists())
     config = _parse_config(str(attrs["config_toml"]), str(p))
     reason = np.array([r.decode() if isinstance(r, bytes) else str(r) for r in table["reason"]], dtype=str)
     return SteadyData(
@@ -535,10 +558,14 @@ def read_trial(path: str | Path, index: int) -> TrialRecord:
     with _open_h5(p) as f:
         _check_header(f, p)
         name = _trial_name(int(index))
+        listed = False
         try:
+            listed = name in f["trials"]
             g = f["trials"][name]
-        except KeyError:
-            raise DataError(f"{p} has no trial {index}") from None
+        except (KeyError, OSError, RuntimeError) as exc:
+            if not listed:
+                raise DataError(f"{p} has no trial {index}") from None
+            raise DataError(f"{p}: trial {index} is torn ({exc}){_repair_hint(p)}") from None
         try:
             return _read_group(g, name)
         except (KeyError, OSError, RuntimeError, ValueError) as exc:
