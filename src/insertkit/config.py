@@ -123,6 +123,9 @@ class ContactConfig(_Section):
     friction: NonNegFloat = 0.3
     friction_slip_m_s: PositiveFloat = Field(1e-4, description="regularisation of Coulomb friction")
     max_penetration_m: PositiveFloat = Field(1e-3, description="foundation layer depth (force cap)")
+    chamfer_modulus_n_per_m3: PositiveFloat = Field(
+        1e12, description="Winkler modulus of chamfer (edge) contacts: small areas, so stiffer"
+    )
     quadrature_sectors: Annotated[int, Field(ge=16, le=4096)] = Field(
         360, description="angular sectors of the general (tilt/chamfer) foundation quadrature"
     )

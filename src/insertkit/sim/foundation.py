@@ -93,6 +93,21 @@ from insertkit.errors import ConfigError
 
 _SQRT1_2 = math.sqrt(0.5)
 _FRICTION_ALPHA = 0.5  # explicit friction slope <= alpha * m / dt (see module docstring)
+#: edge break (m) given to an unchamfered peg edge when the hole is chamfered
+EDGE_BREAK_M = 2e-4
+
+
+def effective_peg_chamfer(peg_chamfer: float, hole_chamfer: float) -> float:
+    """The peg chamfer the simulation uses (m): ``peg_chamfer``, or a small 45-degree edge
+    break (:data:`EDGE_BREAK_M`) on a sharp peg when the hole is chamfered.
+
+    A flat face's springs are vertical (its interior is indented by the plate's corners);
+    the peg's edge sliding down the hole's cone must be pushed along the cone's normal, which
+    the edge-break springs do. The MuJoCo peg geom carries the same break (scene.py).
+    """
+    if peg_chamfer > 0:
+        return peg_chamfer
+    return EDGE_BREAK_M if hole_chamfer > 0 else 0.0
 
 
 # --------------------------------------------------------------------------- geometry
@@ -145,8 +160,9 @@ def crescent_area_centroid(
     d = math.hypot(dx, dy)
     a2 = math.pi * peg_radius * peg_radius
     if d == 0.0:
-        area = a2 - math.pi * min(peg_radius, hole_radius) ** 2
-        return max(area, 0.0), 0.0, 0.0
+        if peg_radius <= hole_radius:
+            return 0.0, 0.0, 0.0
+        return a2 - math.pi * hole_radius * hole_radius, 0.0, 0.0
     lens, moment = lens_area_moment(d, peg_radius, hole_radius)
     area = a2 - lens
     if area <= 1e-18 * a2:
@@ -178,6 +194,93 @@ def crescent_reference_moment(
     dx, dy = (float(v) for v in np.asarray(d_xy, dtype=float).reshape(2))
     _, cx, cy = crescent_area_centroid(dx, dy, peg_radius, hole_radius)
     return np.array([cy * fz, -cx * fz, 0.0])
+
+
+def segment_moments(radius: float, h: float) -> tuple[float, float, float, float]:
+    """Area and moments of the circular segment ``{s >= h}`` of a disc of ``radius`` at 0.
+
+    With ``h = R cos(alpha)`` (``-R <= h <= R``), ``s`` along the chord normal and ``t``
+    along the chord:
+
+        A = R^2 (alpha - sin(alpha) cos(alpha)),       S = int s dA = (2/3) R^3 sin^3(alpha)
+        I_ss = int s^2 dA = (R^4 / 4) (alpha - sin(4 alpha) / 4)
+        I_tt = int t^2 dA = (2/3) R^4 (3 alpha / 8 - sin(2 alpha) / 4 + sin(4 alpha) / 32)
+
+    Returns:
+        ``(A, S, I_ss, I_tt)`` in m^2, m^3, m^4, m^4.
+    """
+    c = max(-1.0, min(1.0, h / radius))
+    al = math.acos(c)
+    sa = math.sin(al)
+    r2 = radius * radius
+    r4 = r2 * r2
+    area = r2 * (al - sa * c)
+    first = (2.0 / 3.0) * r2 * radius * sa * sa * sa
+    i_ss = 0.25 * r4 * (al - 0.25 * math.sin(4.0 * al))
+    i_tt = (2.0 / 3.0) * r4 * (0.375 * al - 0.25 * math.sin(2.0 * al) + math.sin(4.0 * al) / 32.0)
+    return area, first, i_ss, i_tt
+
+
+def crescent_moments(
+    dx: float, dy: float, peg_radius: float, hole_radius: float
+) -> tuple[float, float, float, float, float, float]:
+    """Area, first and second moments of the crescent ``disc(peg) minus disc(hole)``.
+
+    Moments are about the peg axis, in the base frame's x/y axes: ``S_x = int x dA``,
+    ``I_xx = int x^2 dA``, ``I_xy = int x y dA`` (x, y relative to the peg axis). The lens is
+    the union of the two circular segments of :func:`segment_moments` (the hole's moved to the
+    peg axis by the parallel-axis shift ``s = d - s'``), the crescent the disc minus the lens.
+
+    Args:
+        dx, dy: peg axis minus hole centre (m). peg_radius, hole_radius: a, b (m).
+
+    Returns:
+        ``(A, S_x, S_y, I_xx, I_yy, I_xy)`` (m^2, m^3, m^3, m^4, m^4, m^4).
+    """
+    a, b = peg_radius, hole_radius
+    d = math.hypot(dx, dy)
+    disc_a, disc_i = math.pi * a * a, 0.25 * math.pi * a**4
+    if d >= a + b:
+        return disc_a, 0.0, 0.0, disc_i, disc_i, 0.0
+    if d <= abs(a - b):
+        if a <= b:
+            return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+        # the hole disc inside the peg disc: an off-centre annulus
+        hb = math.pi * b * b
+        ib = 0.25 * math.pi * b**4
+        return (
+            disc_a - hb,
+            -hb * -dx,
+            -hb * -dy,
+            disc_i - ib - hb * dx * dx,
+            disc_i - ib - hb * dy * dy,
+            -hb * dx * dy,
+        )
+    x1 = (d * d + a * a - b * b) / (2.0 * d)
+    x2 = d - x1
+    a1, s1, iss1, itt1 = segment_moments(a, x1)
+    a2, s2, iss2, itt2 = segment_moments(b, x2)
+    lens_a = a1 + a2
+    lens_s = a2 * d  # s1 == s2 = (2/3) h^3
+    lens_iss = iss1 + d * d * a2 - 2.0 * d * s2 + iss2
+    lens_itt = itt1 + itt2
+    area = disc_a - lens_a
+    if area <= 1e-18 * disc_a:
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    i_ss = disc_i - lens_iss
+    i_tt = disc_i - lens_itt
+    # s points from the peg to the hole: s_hat = -(dx, dy)/d, t_hat = (dy, -dx)/d
+    sx, sy = -dx / d, -dy / d
+    tx, ty = dy / d, -dx / d
+    first = -lens_s
+    return (
+        area,
+        first * sx,
+        first * sy,
+        sx * sx * i_ss + tx * tx * i_tt,
+        sy * sy * i_ss + ty * ty * i_tt,
+        sx * sy * i_ss + tx * ty * i_tt,
+    )
 
 
 def _circle_crossings(
@@ -218,6 +321,7 @@ class FoundationParams:
     friction: float = 0.3
     slip_speed: float = 1e-4
     max_penetration: float = 1e-3
+    chamfer_modulus: float = 1e12
     hole_chamfer: float = 0.0
     peg_chamfer: float = 0.0
     timestep: float = 1.0 / 1120.0
@@ -236,6 +340,7 @@ class FoundationParams:
             friction=c.friction,
             slip_speed=c.friction_slip_m_s,
             max_penetration=c.max_penetration_m,
+            chamfer_modulus=c.chamfer_modulus_n_per_m3,
             hole_chamfer=g.hole_chamfer_m,
             peg_chamfer=g.peg_chamfer_m,
             timestep=r.control_period_s / config.sim.substeps,
@@ -289,6 +394,9 @@ class ElasticFoundation:
         self._dmax = p.max_penetration
         self._fric_cap = _FRICTION_ALPHA * p.moving_mass / p.timestep  # N*s/m
         self._vs = p.slip_speed
+        # edge (chamfer) springs: stiffer, same damping ratio for the same area
+        self._k_edge = p.chamfer_modulus
+        self._c_edge = p.damping * math.sqrt(p.chamfer_modulus / p.modulus)
         self._build_grid()
         #: last normal force (N) and contact area (m^2) of either path, for diagnostics
         self.last_normal_force = 0.0
@@ -357,11 +465,12 @@ class ElasticFoundation:
         g = 1.0 / math.sqrt(3.0)
         self._gauss_t = np.array([0.5 - 0.5 * g, 0.5 + 0.5 * g])
         self._gauss_w = np.array([0.5, 0.5])
-        self._face_radius = p.peg_radius - p.peg_chamfer
+        self._face_radius = p.peg_radius - effective_peg_chamfer(p.peg_chamfer, p.hole_chamfer)
         radii = [p.hole_radius]
         if p.hole_chamfer > 0:
-            radii += [p.hole_radius + p.hole_chamfer, p.hole_radius - p.max_penetration]
+            radii.append(p.hole_radius + p.hole_chamfer)
         self._radii = radii
+        self._flat_only = p.hole_chamfer == 0.0 and p.peg_chamfer == 0.0
 
     def wrench_general(
         self,
@@ -370,8 +479,10 @@ class ElasticFoundation:
         v_tip: ArrayLike,
         omega: ArrayLike,
         hole_xy: ArrayLike,
+        *,
+        method: str = "auto",
     ) -> NDArray[np.float64]:
-        """Foundation wrench on a possibly tilted, possibly chamfered peg, by quadrature.
+        """Foundation wrench on a possibly tilted, possibly chamfered peg.
 
         Args:
             tip: (3,) tip (bottom-face centre) position (m), world.
@@ -379,9 +490,116 @@ class ElasticFoundation:
             v_tip: (3,) velocity of the tip point (m/s), world.
             omega: (3,) angular velocity of the peg (rad/s), world.
             hole_xy: (2,) hole centre (m).
+            method: "quadrature" (always the polar quadrature), "planar" (the closed form
+                for a planar pressure field, see :meth:`wrench_planar`; no chamfers) or
+                "auto": planar when it is exact (no chamfers, the whole face inside the
+                linear range of the law), else quadrature.
 
         Returns:
             (6,) ``[Fx, Fy, Fz, Mx, My, Mz]``: force (N) and moment about the tip (N*m), world.
+        """
+        if method == "quadrature":
+            return self.wrench_quadrature(tip, rot, v_tip, omega, hole_xy)
+        if method not in ("auto", "planar"):
+            raise ValueError(f"method must be 'auto', 'planar' or 'quadrature' (got {method!r})")
+        if not self._flat_only:
+            if method == "planar":
+                raise ValueError("the planar closed form does not model chamfers")
+            return self.wrench_quadrature(tip, rot, v_tip, omega, hole_xy)
+        out = self.wrench_planar(tip, rot, v_tip, omega, hole_xy, strict=method == "auto")
+        if out is None:
+            return self.wrench_quadrature(tip, rot, v_tip, omega, hole_xy)
+        return out
+
+    def wrench_planar(
+        self,
+        tip: ArrayLike,
+        rot: ArrayLike,
+        v_tip: ArrayLike,
+        omega: ArrayLike,
+        hole_xy: ArrayLike,
+        *,
+        strict: bool = True,
+    ) -> NDArray[np.float64] | None:
+        """Closed form for a tilted flat face (no chamfers): a planar pressure field.
+
+        The face plane gives ``delta(r) = -z_tip + g . r`` over the horizontal offset ``r``
+        from the tip, ``g = (n_x, n_y) / n_z`` (``n`` the peg axis), and its rate
+        ``d(delta)/dt = -(v_z + omega_x r_y - omega_y r_x)``, so inside the linear range the
+        pressure is ``p(r) = p0 + q . r`` and
+
+            Fz = p0 A + q . S,     Mx = p0 S_y + q_x I_xy + q_y I_yy,
+            My = -(p0 S_x + q_x I_xx + q_y I_xy)
+
+        with the crescent's area ``A``, first moments ``S`` and second moments ``I`` about the
+        tip (:func:`crescent_moments`). The face is projected on the horizontal plane (an
+        O(tilt^2) error, 1e-8 at 1e-4 rad). Friction: the regularised law at the crescent
+        centroid's velocity (the twist's torsional friction is neglected here).
+
+        Returns:
+            (6,) as :meth:`wrench_general`, or None when ``strict`` and the pressure leaves
+            the linear range somewhere on the face (lift-off or the penetration cap).
+        """
+        tip = np.asarray(tip, dtype=float)
+        rot = np.asarray(rot, dtype=float).reshape(3, 3)
+        n = rot[:, 2]
+        if n[2] < 0.5:
+            return None
+        gx, gy = n[0] / n[2], n[1] / n[2]
+        vx, vy, vz = (float(v) for v in np.asarray(v_tip, dtype=float))
+        wx, wy, wz = (float(v) for v in np.asarray(omega, dtype=float))
+        delta0 = -float(tip[2])
+        a = self._a
+        gmax = math.hypot(gx, gy) * a
+        if strict and not (delta0 - gmax > 0.0 and delta0 + gmax < self._dmax):
+            return None
+        k, c = self._k, self._c
+        p0 = k * delta0 - c * vz
+        qx = k * gx + c * wy
+        qy = k * gy - c * wx
+        if strict and p0 - math.hypot(qx, qy) * a < 0.0:
+            return None
+        area, sx, sy, ixx, iyy, ixy = crescent_moments(
+            float(tip[0]) - float(hole_xy[0]), float(tip[1]) - float(hole_xy[1]),  # type: ignore[index]
+            a, self._b,
+        )
+        out = np.zeros(6)
+        if area == 0.0:
+            self.last_normal_force = 0.0
+            self.last_area = 0.0
+            return out
+        fz = p0 * area + qx * sx + qy * sy
+        mx = p0 * sy + qx * ixy + qy * iyy
+        my = -(p0 * sx + qx * ixx + qy * ixy)
+        if fz <= 0.0:
+            self.last_normal_force = 0.0
+            self.last_area = area
+            return out
+        cx, cy = sx / area, sy / area
+        ux, uy = vx - wz * cy, vy + wz * cx  # centroid velocity (horizontal)
+        vs = max(self._vs, self._mu * fz / self._fric_cap)
+        gf = -self._mu * fz / max(math.hypot(ux, uy), vs)
+        fx, fy = gf * ux, gf * uy
+        out[0], out[1], out[2] = fx, fy, fz
+        out[3], out[4], out[5] = mx, my, cx * fy - cy * fx
+        self.last_normal_force = fz
+        self.last_area = area
+        return out
+
+    def wrench_quadrature(
+        self,
+        tip: ArrayLike,
+        rot: ArrayLike,
+        v_tip: ArrayLike,
+        omega: ArrayLike,
+        hole_xy: ArrayLike,
+    ) -> NDArray[np.float64]:
+        """Foundation wrench by quadrature over the polar grid (any tilt, chamfers).
+
+        Arguments and result as :meth:`wrench_general`. Along each sector's ray the radial
+        integral is split where the integrand has a kink (the break points below) and each
+        piece gets 2-point Gauss-Legendre nodes; pieces over the hole or above the plate are
+        dropped before the contact law is evaluated.
         """
         p = self.params
         tip = np.asarray(tip, dtype=float)
@@ -390,80 +608,113 @@ class ElasticFoundation:
         omega = np.asarray(omega, dtype=float)
         hx, hy = float(hole_xy[0]), float(hole_xy[1])  # type: ignore[index]
         a, b, ch, dmax = p.peg_radius, p.hole_radius, p.hole_chamfer, p.max_penetration
+        af = self._face_radius
         u = self._u_local @ rot.T  # (n, 3) world ray directions in the face plane
         axis = rot[:, 2]
         ex, ey = tip[0] - hx, tip[1] - hy
-        # radial break points along each ray: 0, circle crossings, chamfer start, a
-        cols = [np.zeros(len(u)), np.full(len(u), a)]
-        for radius in self._radii:
+        # radial break points along each ray, so that the integrand is smooth on every
+        # piece: 0, a, the circle crossings (hole edge, chamfer edges, and the cone's
+        # zero- and cap-penetration contours at this tip height), the face plane's
+        # z = 0 and z = -delta_max lines (a tilted face), the start of the peg chamfer and
+        # its z = 0 contour
+        n_s = len(u)
+        cols = [np.zeros(n_s), np.full(n_s, a)]
+        radii = list(self._radii)
+        if ch > 0:
+            for radius in (b + ch + tip[2], b + ch + tip[2] + dmax):
+                if b < radius < b + ch:
+                    radii.append(radius)
+        for radius in radii:
             r0, r1 = _circle_crossings(ex, ey, u[:, 0], u[:, 1], radius, a)
             cols += [r0, r1]
-        if p.peg_chamfer > 0:
-            cols.append(np.full(len(u), self._face_radius))
+        uz = u[:, 2]
+        safe_uz = np.where(np.abs(uz) > 1e-12, uz, 1e-12)
+        for level in (0.0, -dmax):
+            cols.append(np.clip((level - tip[2]) / safe_uz, 0.0, af))
+        if af < a:
+            cols.append(np.full(n_s, af))
+            rho0 = af - tip[2] / max(axis[2], 1e-6)
+            cols.append(np.full(n_s, min(max(rho0, af), a)))
         bp = np.sort(np.stack(cols, axis=1), axis=1)  # (n, m)
         lo, hi = bp[:, :-1], bp[:, 1:]
-        length = hi - lo  # (n, m-1)
-        rho = lo[..., None] + length[..., None] * self._gauss_t  # (n, m-1, g)
-        wq = length[..., None] * self._gauss_w  # radial weights
-        shape = rho.shape
-        rho = rho.reshape(shape[0], -1)  # (n, q)
-        wq = wq.reshape(shape[0], -1)
-        on_chamfer = rho > self._face_radius if p.peg_chamfer > 0 else np.zeros(rho.shape, bool)
-        height = np.where(on_chamfer, rho - self._face_radius, 0.0)
-        # point offsets from the tip, world: rho u + h axis
-        off = rho[..., None] * u[:, None, :] + height[..., None] * axis  # (n, q, 3)
-        pos_z = tip[2] + off[..., 2]
-        px = ex + off[..., 0]
-        py = ey + off[..., 1]
+        length = hi - lo
+        # keep the pieces that can touch: non-empty, over plate material, below z = 0
+        mid = 0.5 * (lo + hi)
+        mid_h = np.where(mid > af, mid - af, 0.0)
+        mx_ = ex + mid * u[:, None, 0] + mid_h * axis[0]
+        my_ = ey + mid * u[:, None, 1] + mid_h * axis[1]
+        mz_ = tip[2] + mid * u[:, None, 2] + mid_h * axis[2]
+        r_min = b
+        keep = (length > 1e-12 * a) & (mx_ * mx_ + my_ * my_ > r_min * r_min) & (mz_ < 0.0)
+        sec, _ = np.nonzero(keep)
+        if len(sec) == 0:
+            self.last_normal_force = 0.0
+            self.last_area = 0.0
+            return np.zeros(6)
+        ng = len(self._gauss_t)
+        lo_k, len_k = lo[keep], length[keep]
+        rho = (lo_k[:, None] + len_k[:, None] * self._gauss_t).ravel()
+        wq = (len_k[:, None] * self._gauss_w).ravel()
+        sec = np.repeat(sec, ng)
+        us = u[sec]  # (N, 3)
+        chamfer_ring = af < a
+        on_chamfer = rho > af if chamfer_ring else np.zeros(rho.shape, bool)
+        height = np.where(on_chamfer, rho - af, 0.0)
+        off = rho[:, None] * us + height[:, None] * axis  # (N, 3) offsets from the tip
+        ox, oy, oz = off[:, 0], off[:, 1], off[:, 2]
+        pos_z = tip[2] + oz
+        px, py = ex + ox, ey + oy
         r_h = np.sqrt(px * px + py * py)
         inv_r = 1.0 / np.maximum(r_h, 1e-12)
         rhx, rhy = px * inv_r, py * inv_r
-        da = rho * wq * self._dphi * np.where(on_chamfer, math.sqrt(2.0), 1.0)
-        # --- penetration and direction
+        da = rho * wq * self._dphi
+        if chamfer_ring:
+            da = np.where(on_chamfer, da * math.sqrt(2.0), da)
+        # --- penetration and direction of each spring
         nx = np.zeros_like(rho)
         ny = np.zeros_like(rho)
         nz = np.ones_like(rho)
-        delta = np.zeros_like(rho)
         face = ~on_chamfer
+        # face points: vertical springs as long as the plate material above the face point
+        # (the plate's top, or the hole chamfer's cone, whose upper corner indents the face)
         top = face & (r_h >= b + ch)
-        delta = np.where(top, -pos_z, delta)
-        above_walls = pos_z >= -(ch + dmax)
+        delta = np.where(top, -pos_z, 0.0)
         if ch > 0:
-            cone = face & (r_h < b + ch) & (r_h >= b - dmax) & above_walls
-            dc = (r_h - pos_z - b - ch) * _SQRT1_2
-            delta = np.where(cone, dc, delta)
-            nx = np.where(cone, -rhx * _SQRT1_2, nx)
-            ny = np.where(cone, -rhy * _SQRT1_2, ny)
-            nz = np.where(cone, _SQRT1_2, nz)
-        if p.peg_chamfer > 0:
-            w = self._w_local @ rot.T  # (n, 3) inward cone normal per sector
-            wx = np.broadcast_to(w[:, None, 0], rho.shape)
-            wy = np.broadcast_to(w[:, None, 1], rho.shape)
-            wz = np.broadcast_to(w[:, None, 2], rho.shape)
+            over_cone = face & (r_h < b + ch) & (r_h >= b)
+            delta = np.where(over_cone, r_h - b - ch - pos_z, delta)
+        soft = face.copy()  # springs with the face modulus k (the others: chamfer_modulus)
+        if chamfer_ring:
+            # the peg's chamfer (or its edge break): springs along the cone's inward normal
+            # w, as long as the distance along w that leaves the plate solid; where that
+            # exit is the plate top, the flat top is what is pressed: a vertical face spring
+            w = (self._w_local @ rot.T)[sec]  # (N, 3) inward cone normal of each point
+            wx, wy, wz = w[:, 0], w[:, 1], w[:, 2]
             rate_r = wx * rhx + wy * rhy
             inf = np.inf
             t_top = np.where(wz > 1e-9, -pos_z / np.maximum(wz, 1e-9), inf)
-            t_bore = np.where(rate_r < -1e-9, (r_h - b) / np.maximum(-rate_r, 1e-9), inf)
-            inside = on_chamfer & (pos_z < 0) & (r_h > b) & above_walls
-            t = np.minimum(t_top, t_bore)
+            t_edge = np.where(rate_r < -1e-9, (r_h - b) / np.maximum(-rate_r, 1e-9), inf)
+            inside = on_chamfer & (pos_z < 0) & (r_h > b)
             if ch > 0:
                 gcone = r_h - pos_z - b - ch
                 rate_c = rate_r - wz
                 t_cone = np.where(rate_c < -1e-9, gcone / np.maximum(-rate_c, 1e-9), inf)
-                t = np.minimum(t, t_cone)
+                t_edge = np.minimum(t_edge, t_cone)
                 inside &= gcone > 0
-            delta = np.where(inside, t, delta)
-            nx = np.where(on_chamfer, wx, nx)
-            ny = np.where(on_chamfer, wy, ny)
-            nz = np.where(on_chamfer, wz, nz)
-        # --- pressure
-        # point velocities v = v_tip + omega x off
-        vxp = v_tip[0] + omega[1] * off[..., 2] - omega[2] * off[..., 1]
-        vyp = v_tip[1] + omega[2] * off[..., 0] - omega[0] * off[..., 2]
-        vzp = v_tip[2] + omega[0] * off[..., 1] - omega[1] * off[..., 0]
+            via_top = inside & (t_top <= t_edge)
+            via_edge = inside & ~via_top
+            delta = np.where(via_top, -pos_z, np.where(via_edge, t_edge, delta))
+            soft |= via_top
+            nx = np.where(via_edge, wx, nx)
+            ny = np.where(via_edge, wy, ny)
+            nz = np.where(via_edge, wz, nz)
+        # --- pressure; point velocities v = v_tip + omega x off
+        vxp = v_tip[0] + omega[1] * oz - omega[2] * oy
+        vyp = v_tip[1] + omega[2] * ox - omega[0] * oz
+        vzp = v_tip[2] + omega[0] * oy - omega[1] * ox
         vn = vxp * nx + vyp * ny + vzp * nz  # separation speed along the normal
-        capped = delta >= dmax
-        press = np.where(capped, self._k * dmax, self._k * delta - self._c * vn)
+        kk = np.where(soft, self._k, self._k_edge)
+        cc = np.where(soft, self._c, self._c_edge)
+        press = np.where(delta >= dmax, kk * dmax, kk * delta - cc * vn)
         press = np.where(delta > 0, np.maximum(press, 0.0), 0.0)
         fn = press * da
         fn_total = float(fn.sum())
@@ -479,7 +730,6 @@ class ElasticFoundation:
         fx = fn * nx + gf * vtx
         fy = fn * ny + gf * vty
         fz = fn * nz + gf * vtz
-        ox, oy, oz = off[..., 0], off[..., 1], off[..., 2]
         out = np.empty(6)
         out[0], out[1], out[2] = fx.sum(), fy.sum(), fz.sum()
         out[3] = float((oy * fz - oz * fy).sum())

@@ -82,11 +82,14 @@ class MujocoRobot(Robot):
             and g.peg_chamfer_m == 0.0
             and config.sim.contact.path == "auto"
         )
+        self._general_method = "quadrature" if config.sim.contact.path == "quadrature" else "auto"
         self._substeps = config.sim.substeps
         self._period = config.robot.control_period_s
         m, d = self.model, self.data
         self._peg = m.body(scene.PEG_BODY).id
-        self._peg_geom = m.geom(scene.PEG_GEOM).id
+        self._peg_geoms = frozenset(
+            i for i in range(m.ngeom) if m.geom_bodyid[i] == self._peg
+        )
         self._ft_site = m.site(scene.FT_SITE).id
         self._com_height = g.peg_length_m / 2.0
         # cached views into MuJoCo's arrays (valid for the life of `data`)
@@ -247,12 +250,13 @@ class MujocoRobot(Robot):
         f6 = np.zeros(6)
         for i in range(d.ncon):
             con = d.contact[i]
-            if con.geom1 != self._peg_geom and con.geom2 != self._peg_geom:
+            on1, on2 = con.geom1 in self._peg_geoms, con.geom2 in self._peg_geoms
+            if on1 == on2:
                 continue
             mujoco.mj_contactForce(m, d, i, f6)
             frame = con.frame.reshape(3, 3)
             f_world = frame.T @ f6[:3]  # force on geom2 from geom1
-            if con.geom1 == self._peg_geom:
+            if on1:
                 f_world = -f_world
             out[:3] += f_world
             out[3:] += np.cross(con.pos - tip, f_world)
@@ -289,7 +293,12 @@ class MujocoRobot(Robot):
         mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_XBODY, self._peg, self._vel6, 0)
         tip = d.xpos[self._peg]
         w = self.foundation.wrench_general(
-            tip, d.xmat[self._peg], self._vel6[3:6], self._vel6[0:3], (self._hx, self._hy)
+            tip,
+            d.xmat[self._peg],
+            self._vel6[3:6],
+            self._vel6[0:3],
+            (self._hx, self._hy),
+            method=self._general_method,
         )
         self._fw[:] = w
         com = d.xipos[self._peg]

@@ -52,12 +52,14 @@ from numpy.typing import ArrayLike
 
 from insertkit.config import Config
 from insertkit.errors import ConfigError
+from insertkit.sim.foundation import EDGE_BREAK_M, effective_peg_chamfer
 
 #: names of the model elements the backend looks up
 PLATE_BODY = "plate"
 CARRIAGE_BODY = "carriage"
 PEG_BODY = "peg"
 PEG_GEOM = "peg"
+PEG_MESH_SEGMENTS = 64
 FT_SITE = "ft_sensor"
 TCP_SITE = "tcp"
 FORCE_SENSOR = "ft_force"
@@ -100,6 +102,21 @@ def hinge_armature(config: Config) -> float:
     return max(spring, friction)
 
 
+def wall_top_depth(config: Config) -> float:
+    """Depth (m, > 0) of the top of the MuJoCo hole walls below the plate top.
+
+    Without a hole chamfer: ``max_penetration`` (the foundation layer is above them). With
+    one: half an edge break (0.1 mm) below the chamfer's bottom edge, ``hole_chamfer +
+    EDGE_BREAK_M / 2``. The cone is the foundation's; below its bottom edge the bore must be
+    rigid at once, or a peg edge that slid down the cone with a little penetration cuts into
+    the unmodelled bore and catches on the walls' top (measured: a 1.5 mm misalignment with a
+    1 mm chamfer stuck at 1.2 mm with the walls 1 mm lower, went in with this). The 0.1 mm
+    gap is covered by the peg's edge break (its springs also push off the bore plane).
+    """
+    ch = config.geometry.hole_chamfer_m
+    return ch + 0.5 * EDGE_BREAK_M if ch > 0 else config.sim.contact.max_penetration_m
+
+
 def timestep(config: Config) -> float:
     """Physics timestep (s): the control period divided by ``sim.substeps``."""
     return config.robot.control_period_s / config.sim.substeps
@@ -116,7 +133,7 @@ def _vec(v: ArrayLike) -> str:
 def scene_xml(config: Config) -> str:
     """The MJCF text of the scene for ``config`` (see the module docstring)."""
     g, r, s, sim, c = config.geometry, config.robot, config.sensor, config.sim, config.sim.contact
-    wall_top = g.hole_chamfer_m + c.max_penetration_m
+    wall_top = wall_top_depth(config)
     if g.plate_thickness_m <= wall_top + 1e-4:
         raise ConfigError(
             f"geometry.plate_thickness_m ({g.plate_thickness_m}) must exceed "
@@ -155,6 +172,27 @@ def scene_xml(config: Config) -> str:
     site_pos = (s.lateral_offset_m[0], s.lateral_offset_m[1], s.offset_m)
     site_quat = _quat_from_matrix(r_s)
 
+    # --- peg geom: a cylinder; with a (effective) peg chamfer a convex mesh (a prism on a
+    # regular PEG_MESH_SEGMENTS-gon inscribed in the circle, with the 45-degree chamfer), so
+    # the chamfer slides over the walls' top edges in MuJoCo too
+    peg_attr = f'class="peg" friction="{_f(c.friction)} 0.005 0.0001"'
+    cp = effective_peg_chamfer(g.peg_chamfer_m, g.hole_chamfer_m)
+    asset = ""
+    if cp > 0:
+        k = PEG_MESH_SEGMENTS
+        verts = []  # vertices on the circles: the polygon stays inside the round peg
+        for rad, zv in ((a - cp, 0.0), (a, cp), (a, length)):
+            for j in range(k):
+                th = 2.0 * math.pi * (j + 0.5) / k
+                verts += [rad * math.cos(th), rad * math.sin(th), zv]
+        asset = f'<asset><mesh name="peg_mesh" vertex="{_vec(verts)}"/></asset>'
+        peg_geoms = f'<geom name="{PEG_GEOM}" type="mesh" mesh="peg_mesh" {peg_attr}/>'
+    else:
+        peg_geoms = (
+            f'<geom name="{PEG_GEOM}" type="cylinder" size="{_f(a)} {_f(length / 2)}" '
+            f'pos="0 0 {_f(length / 2)}" {peg_attr}/>'
+        )
+
     hinges = ""
     hinge_act = ""
     if r.rotational_stiffness_nm_per_rad is not None:
@@ -184,10 +222,15 @@ def scene_xml(config: Config) -> str:
   <compiler angle="radian" autolimits="true"/>
   <option timestep="{_f(dt)}" integrator="implicitfast" solver="Newton" cone="elliptic"
           iterations="{sim.solver_iterations}" gravity="0 0 {_f(-GRAVITY_M_S2)}"/>
+  {asset}
   <default>
     <default class="wall">
       <geom contype="1" conaffinity="1" condim="3" friction="{_f(c.friction)} 0.005 0.0001"
             solref="{WALL_SOLREF}" solimp="{WALL_SOLIMP}" margin="0" rgba="0.6 0.6 0.65 1"/>
+    </default>
+    <default class="peg">
+      <geom contype="1" conaffinity="1" condim="3" solref="{WALL_SOLREF}" solimp="{WALL_SOLIMP}"
+            margin="0" mass="0" rgba="0.8 0.5 0.2 1"/>
     </default>
   </default>
   <worldbody>
@@ -203,9 +246,7 @@ def scene_xml(config: Config) -> str:
       <body name="{PEG_BODY}" pos="0 0 0" gravcomp="1">
           {hinges}
           <inertial pos="0 0 {_f(length / 2)}" mass="{_f(m_t)}" diaginertia="{_vec([ixx, ixx, izz])}"/>
-          <geom name="{PEG_GEOM}" type="cylinder" size="{_f(a)} {_f(length / 2)}" pos="0 0 {_f(length / 2)}"
-                contype="1" conaffinity="1" condim="3" friction="{_f(c.friction)} 0.005 0.0001"
-                solref="{WALL_SOLREF}" solimp="{WALL_SOLIMP}" margin="0" mass="0" rgba="0.8 0.5 0.2 1"/>
+          {peg_geoms}
           <site name="{TCP_SITE}" pos="0 0 0" size="0.001"/>
           <site name="{FT_SITE}" pos="{_vec(site_pos)}" quat="{_vec(site_quat)}" size="0.002"/>
       </body>
