@@ -123,7 +123,7 @@ def timestep(config: Config) -> float:
 
 
 def _f(v: float) -> str:
-    return f"{v:.9g}"
+    return f"{v:.17g}"
 
 
 def _vec(v: ArrayLike) -> str:
