@@ -214,7 +214,9 @@ class ModelConfig(_Section):
     length_scale: PositiveFloat = 1.0
     noise_level: PositiveFloat = 0.1
     n_restarts_optimizer: Annotated[int, Field(ge=0, le=20)] = 1
-    max_train_points: Annotated[int, Field(ge=10)] = 2000
+    max_train_points: Annotated[int, Field(ge=10)] = Field(
+        800, description="seeded subsample beyond this; one prediction costs O(n^2) (p99 <= 1 ms at 800)"
+    )
     anisotropic: bool = Field(True, description="one RBF length scale per wrench component (ARD)")
     hyperopt_points: Annotated[int, Field(ge=10)] = Field(
         400, description="hyperparameters are fitted on a seeded subsample of at most this many trials"
