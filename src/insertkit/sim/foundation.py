@@ -11,7 +11,8 @@ produces depends on where the collision code puts its points and on solver optio
 MuJoCo geom at all: its contact with the peg face is this explicit elastic foundation,
 applied to the peg body as an external wrench (``xfrc_applied``) between ``mj_step1`` and
 ``mj_step2`` of every physics step (a one-step lag went unstable in the prototype).
-MuJoCo keeps only the hole walls, whose top lies ``max_penetration_m`` below the layer.
+MuJoCo keeps only the hole walls, whose top lies ``max_penetration_m`` below the surface
+(with a hole chamfer: 0.1 mm below the chamfer's bottom edge, see ``scene.wall_top_depth``).
 
 The contact law (units SI)
 --------------------------
@@ -36,44 +37,61 @@ states carry no friction either way (the regularised law has no stiction memory)
 
 Parameters (ContactConfig) and why
 ----------------------------------
-* ``k = 1e10 N/m^3``: at 9 N on a crescent of a few hundred mm^2 the peg sinks 0.03-0.15
-  mm; k = 1e11 went unstable at the default timestep (the normal mode
-  ``omega = sqrt(k A / m)`` must satisfy ``(omega dt)^2 + 2 c A dt / m < 4`` for
-  semi-implicit Euler with an explicit force; :func:`stability_margin` checks it).
-* ``c = 2e6 N*s/m^3``: a light damping ratio (~0.1) of the stiff contact mode, enough
-  to kill ringing within a few ms on top of the controller's damping.
+* ``k = 1e10 N/m^3`` (``foundation_modulus_n_per_m3``): k = 1e11 went unstable at the
+  default timestep: the normal mode ``omega = sqrt(k A / m)`` must satisfy
+  ``(omega dt)^2 + 2 c A dt / m < 4`` for semi-implicit Euler with an explicit force
+  (:func:`stability_margin`; 3.3 for the whole face at the defaults, and the constructor
+  refuses >= 3.6, e.g. ``sim.substeps = 1``).
+* ``c = 2e6 N*s/m^3``: a light damping ratio (~0.1) of the stiff contact mode, enough to kill
+  ringing within a few ms on top of the controller's damping.
 * ``delta_max = 1 mm``: the layer depth; the hole walls (MuJoCo boxes) start below it.
 * ``mu = 0.3``, ``v_slip = 1e-4 m/s``: steel on aluminium, a slip speed far below the
   approach speeds (mm/s to cm/s).
-The penetration is a simulation artefact: it is largest at small crescents (0.15 mm at
-|d| = 1.5 mm, 0.55 mm at 1.2 mm) and the moment stays right because the pressure is uniform.
+* ``chamfer_modulus_n_per_m3 = 1e12``: chamfer contacts are edge (line) contacts of small
+  area, where the face modulus lets an edge sink ~0.4 mm into a cone at 5-15 N and catch on
+  the bore below it; 100x stiffer they sink tens of micrometres and stay stable (their
+  contact stiffness, ~1e6 N/m at 25 N, is below the face's 3e6 N/m).
+The penetration is a simulation artefact. It is largest at small crescents; measured at 9 N
+(tests/test_mujoco_robot.py): 0.49 mm at |d| = 1.2 mm, 0.15 mm at 1.5 mm, 0.06 mm at 2 mm,
+0.017 mm at 4 mm, 0.004 mm at 14 mm. The moment stays right because the pressure is uniform.
 
-Two code paths
---------------
+Code paths
+----------
 (a) :meth:`ElasticFoundation.wrench_flat`: rotation locked, no chamfers. The penetration
     is uniform over the face, so force and moment need only the crescent's area and
     centroid: ``disc(a)`` minus its circle-circle intersection (lens) with ``disc(b)``, in
-    closed form (:func:`crescent_area_centroid`). Pure scalar math, a few microseconds.
+    closed form (:func:`crescent_area_centroid`). Pure scalar math, ~2 us.
 (b) :meth:`ElasticFoundation.wrench_general`: a tilted peg (finite rotational stiffness)
-    and 45-degree chamfers on the hole and/or the peg. Quadrature over a precomputed
-    polar grid of the peg's bottom surface: ``n_sectors`` angular sectors; along each
-    sector's ray the radial integral is split at the circle crossings (hole edge, chamfer
-    edges) and at the start of the peg chamfer, and each piece gets 2-point
-    Gauss-Legendre nodes (exact for the flat face, where the integrand is polynomial in
-    the radius). Surfaces:
+    and 45-degree chamfers on the hole and/or the peg.
 
-    * flat face of the peg on the plate top (``r_h >= b + c_h``): ``delta = -z``, normal +z;
-    * flat face of the peg (its sharp edge) on the hole chamfer, a 45-degree cone
-      ``r_h - z = b + c_h`` (for ``b - delta_max <= r_h < b + c_h``, above the walls):
-      ``delta = (r_h - z - b - c_h) / sqrt(2)``, force along the cone normal
-      ``(-r_h_hat + z_hat) / sqrt(2)``;
-    * the peg chamfer (a 45-degree cone on the peg) against the plate (its rim edge):
-      springs normal to the peg cone, ``delta`` = the distance along the cone's inward
-      normal to leave the plate solid (top plane, bore or hole chamfer), force along that
-      normal, on the cone's true area (``sqrt(2)`` times the projected area).
+    * Tilt without chamfers, whole face inside the law's linear range (no lift-off, no
+      cap): the pressure field is planar and :meth:`~ElasticFoundation.wrench_planar`
+      integrates it in closed form with the crescent's second moments
+      (:func:`crescent_moments`), ~10 us.
+    * Otherwise :meth:`~ElasticFoundation.wrench_quadrature`: a precomputed polar grid of
+      the peg's bottom surface, ``n_sectors`` angular sectors; along each sector's ray the
+      radial integral is split where the integrand has a kink (circle crossings of the hole
+      edge and chamfer edges, the cone's zero- and cap-penetration contours, the tilted
+      face's z = 0 and z = -delta_max lines, the start of the peg chamfer and its z = 0
+      contour) and each piece gets 2-point Gauss-Legendre nodes, exact where the integrand
+      is a cubic polynomial of the radius (the flat face). 0.2-0.6 ms per call.
 
-    For the flat, untilted, unchamfered case (b) reproduces (a) to quadrature accuracy
-    (tested).
+    Springs of the quadrature (``r_h``: horizontal distance from the hole axis):
+
+    * the flat face: vertical springs as long as the plate material above the face point,
+      the plate top (``r_h >= b + c_h``: ``delta = -z``) or the hole chamfer's 45-degree cone
+      (``b <= r_h < b + c_h``: ``delta = r_h - b - c_h - z``), modulus k. A flat face is
+      indented by the plate's corners, so its springs stay along its normal: springs along
+      the cone normal there pushed a peg resting 4 mm off-centre sideways by 2.6 N.
+    * the peg chamfer, a 45-degree cone on the peg (or, on a sharp peg against a chamfered
+      hole, a 0.2 mm edge break, :func:`effective_peg_chamfer`): springs along the cone's
+      inward normal ``w``, ``delta`` = the distance along ``w`` that leaves the plate solid
+      (``z < 0``, ``r_h > b``, and inside the hole's cone), on the cone's true area
+      (``sqrt(2)`` times the projected one), chamfer modulus. Where that exit is the plate
+      top the flat top is what presses: a vertical spring of modulus k instead.
+
+    For the flat, untilted, unchamfered case (b) reproduces (a) to quadrature accuracy, and
+    the planar closed form the quadrature (both tested).
 
 Frames: all positions, forces and moments are in the world (base) frame; moments are
 about the TCP (the centre of the peg's bottom face) unless a name says otherwise. The
@@ -284,10 +302,11 @@ def crescent_moments(
 
 
 def _circle_crossings(
-    ex: float, ey: float, vx: NDArray, vy: NDArray, radius: float, rho_max: float
+    ex: float, ey: float, vx: NDArray, vy: NDArray, radius: float | NDArray, rho_max: float
 ) -> tuple[NDArray, NDArray]:
-    """Parameters rho in [0, rho_max] where the ray ``e + rho v`` crosses a circle (both roots,
-    clipped; no crossing gives 0, 0)."""
+    """Parameters rho in [0, rho_max] where the rays ``e + rho v`` cross circles of ``radius``
+    about the origin (both roots, clipped; no crossing gives 0, 0). Broadcasts ``v`` against
+    ``radius`` (e.g. (n, 1) rays and (m,) radii give (n, m))."""
     vv = vx * vx + vy * vy
     ev = ex * vx + ey * vy
     ee = ex * ex + ey * ey - radius * radius
@@ -347,11 +366,6 @@ class FoundationParams:
             moving_mass=r.mass_kg + r.tool_mass_kg,
             n_sectors=c.quadrature_sectors,
         )
-
-    @property
-    def wall_top_depth(self) -> float:
-        """Depth below z = 0 of the top of the hole walls (MuJoCo geoms) (m)."""
-        return self.hole_chamfer + self.max_penetration
 
 
 def stability_margin(params: FoundationParams) -> float:
@@ -624,9 +638,8 @@ class ElasticFoundation:
             for radius in (b + ch + tip[2], b + ch + tip[2] + dmax):
                 if b < radius < b + ch:
                     radii.append(radius)
-        for radius in radii:
-            r0, r1 = _circle_crossings(ex, ey, u[:, 0], u[:, 1], radius, a)
-            cols += [r0, r1]
+        r0, r1 = _circle_crossings(ex, ey, u[:, 0:1], u[:, 1:2], np.asarray(radii), a)
+        cols += list(r0.T) + list(r1.T)
         uz = u[:, 2]
         safe_uz = np.where(np.abs(uz) > 1e-12, uz, 1e-12)
         for level in (0.0, -dmax):

@@ -202,7 +202,7 @@ class MujocoRobot(Robot):
         """Teleport the peg, at rest and untilted, to ``tip_position`` (3,) (m) and command it
         there; time and sequence number restart at 0. ``hole_xy`` (2,) (m) moves the hole
         first (None keeps it). The tare is kept (the sensor has not changed); the tare buffer
-        restarts with this tick's reading."""
+        is refilled with ``sensor.tare_samples`` readings of the new (static) load."""
         tip = np.asarray(tip_position, dtype=float).reshape(3)
         if not np.all(np.isfinite(tip)):
             raise ValueError(f"tip_position must be finite (got {tip.tolist()})")
@@ -218,7 +218,11 @@ class MujocoRobot(Robot):
         self._seq = 0
         self._ring_n = 0
         self._ring_i = 0
-        self._sample_sensor()
+        # the sensor has been streaming while the peg sat there: a full tare buffer of
+        # packets of this static load (independent noise), so a tare right after a reset
+        # averages sensor.tare_samples readings
+        for _ in range(len(self._ring)):
+            self._sample_sensor()
 
     @property
     def hole_xy(self) -> NDArray[np.float64]:

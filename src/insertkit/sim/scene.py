@@ -10,12 +10,16 @@ What MuJoCo simulates
   on the top surface is the explicit elastic foundation of :mod:`insertkit.sim.foundation`.
   MuJoCo keeps a ring of ``sim.wall_segments`` non-overlapping boxes whose inner faces form
   a regular polygon with apothem ``b`` (the hole radius; the corners are at
-  ``b / cos(pi / N)``, +0.2% for N = 48), from ``z = -(hole_chamfer + max_penetration)``
-  (just below the foundation layer) down to ``-plate_thickness``. Adjacent boxes touch at
-  their inner edges and leave thin wedge gaps outwards, so no two overlap (overlapping boxes
-  over-weight the load where they overlap, DESIGN.md).
+  ``b / cos(pi / N)``, +0.2% for N = 48), from ``z = -max_penetration`` (just below the
+  foundation layer; with a hole chamfer 0.1 mm below the chamfer's bottom edge, see
+  :func:`wall_top_depth`) down to ``-plate_thickness``. Adjacent boxes touch at their inner
+  edges and leave thin wedge gaps outwards, so no two overlap (overlapping boxes over-weight
+  the load where they overlap, DESIGN.md). A hole chamfer is the foundation's, not a geom.
 * **Peg:** a cylinder of ``peg_diameter x peg_length``; its body frame origin is the centre
   of its bottom face, the TCP. Mass ``robot.tool_mass_kg`` (the tool below the F/T sensor).
+  With a peg chamfer (or the 0.2 mm edge break a sharp peg gets against a chamfered hole,
+  :func:`insertkit.sim.foundation.effective_peg_chamfer`) the geom is a convex mesh with the
+  45-degree chamfer, so that MuJoCo's shape matches the foundation's.
 * **Arm:** a ``carriage`` body of mass ``robot.mass_kg`` on three slide joints (x, y, z)
   whose positions are the TCP position, driven by position actuators with
   ``kp = robot.stiffness`` (N/m) and ``kv = 2 zeta sqrt(kp m)``, ``m`` = carriage + tool
@@ -26,8 +30,8 @@ What MuJoCo simulates
   actuators of that stiffness and critical damping. Their armature is chosen for stability
   at the timestep: ``I_arm = 4 (k_rot + k pi a^4 / 4) dt^2`` puts the fastest tilt mode at
   ``omega dt <= 0.5`` (the hinge spring and the foundation's tilt stiffness are explicit
-  forces), and at least ``alpha m a^2 dt / dt`` for the friction slope. It changes the tilt
-  dynamics, not the statics.
+  forces; 1.8e-3 kg*m^2 at 500 N*m/rad), and at least ``0.5 m a^2`` for the regularised
+  friction's explicit slope on the twist. It changes the tilt dynamics, not the statics.
 * **Gravity** is on. The arm's controller compensates its own weight and the payload's
   (``gravcomp=1`` on the carriage and on the peg: MuJoCo applies it as joint forces), so
   nothing sags in free space, yet the F/T sensor, which measures the wrench the carriage

@@ -1,0 +1,87 @@
+"""Speed of the simulated robot: simulated seconds per wall second.
+
+Run: ``python benchmarks/bench_sim.py [--seconds S] [--repeats N]``
+
+Each case resets the peg above the hole at a misalignment, pushes it onto the rim with the
+stiffness controller (command 4.5 mm below the surface: ~9 N), and times ``S`` simulated
+seconds of ``command`` + ``read`` ticks (what a controller does), on one core. Reported:
+the median over repeats of simulated s per wall s (the issue's target: >= 10 in sustained
+rim contact), and the per-tick cost. Also free space (hovering), a peg inside the hole
+(wall contacts), and the general foundation paths (a compliant wrist, a chamfered hole).
+Prints a markdown table and the machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import statistics
+import time
+
+from insertkit.config import Config
+from insertkit.sim import MujocoRobot
+
+
+def _one_core() -> None:
+    try:  # keep the measurement on one core, as a data-collection worker runs
+        os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
+    except (AttributeError, OSError):
+        pass
+
+
+def run_case(cfg: Config, d_mm: tuple[float, float], z_mm: float, seconds: float) -> float:
+    """Simulated seconds per wall second for one case (after a 0.2 s settle)."""
+    robot = MujocoRobot(cfg, seed=0)
+    target = (d_mm[0] * 1e-3, d_mm[1] * 1e-3, z_mm * 1e-3)
+    robot.reset((target[0], target[1], 0.0005))
+    robot.tare()
+    for _ in range(int(0.2 / robot.control_period_s)):
+        robot.command(target)
+    n = int(round(seconds / robot.control_period_s))
+    t0 = time.perf_counter()
+    for _ in range(n):
+        robot.command(target)
+        robot.read()
+    wall = time.perf_counter() - t0
+    return n * robot.control_period_s / wall
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--seconds", type=float, default=3.0, help="simulated seconds per repeat")
+    parser.add_argument("--repeats", type=int, default=5)
+    args = parser.parse_args()
+    _one_core()
+    base = Config()
+    cases = [
+        ("rim contact, dx = 2 mm", base, (2.0, 0.0), -4.5),
+        ("rim contact, dx = 6 mm", base, (6.0, 0.0), -4.5),
+        ("rim contact, dx = 14 mm", base, (14.0, 0.0), -4.5),
+        ("rim contact, diagonal 10 mm", base, (7.07, 7.07), -4.5),
+        ("free space (hover 4 mm)", base, (0.0, 0.0), 4.0),
+        ("inside the hole (dx = 0.5 mm)", base, (0.5, 0.0), -7.0),
+        ("8 substeps, rim dx = 6 mm", base.with_updates(sim={"substeps": 8}), (6.0, 0.0), -4.5),
+        (
+            "wrist 500 N*m/rad, rim dx = 6 mm",
+            base.with_updates(robot={"rotational_stiffness_nm_per_rad": 500.0}),
+            (6.0, 0.0),
+            -4.5,
+        ),
+        ("hole chamfer 1 mm, rim dx = 6 mm", base.with_updates(geometry={"hole_chamfer_m": 0.001}), (6.0, 0.0), -4.5),
+    ]
+    print(f"machine: {platform.platform()}, {platform.processor() or platform.machine()}, "
+          f"{os.cpu_count()} CPUs (measured on one), python {platform.python_version()}")
+    print(f"{args.repeats} repeats of {args.seconds:g} simulated s, 280 Hz, default 4 substeps\n")
+    print("| case | sim s / wall s (median) | min | max | us per tick |")
+    print("|---|---:|---:|---:|---:|")
+    for name, cfg, d, z in cases:
+        seconds = args.seconds if "chamfer" not in name else min(args.seconds, 1.0)
+        rates = [run_case(cfg, d, z, seconds) for _ in range(args.repeats)]
+        med = statistics.median(rates)
+        tick_us = 1e6 / (280.0 * med)
+        print(f"| {name} | {med:.1f} | {min(rates):.1f} | {max(rates):.1f} | {tick_us:.0f} |", flush=True)
+
+
+if __name__ == "__main__":
+    main()
