@@ -556,15 +556,50 @@ class ElasticFoundation:
         """
         tip = np.asarray(tip, dtype=float)
         rot = np.asarray(rot, dtype=float).reshape(3, 3)
-        n = rot[:, 2]
-        if n[2] < 0.5:
-            return None
-        gx, gy = n[0] / n[2], n[1] / n[2]
         vx, vy, vz = (float(v) for v in np.asarray(v_tip, dtype=float))
         wx, wy, wz = (float(v) for v in np.asarray(omega, dtype=float))
-        delta0 = -float(tip[2])
+        res = self.planar_scalar(
+            float(tip[0]), float(tip[1]), float(tip[2]),
+            float(rot[0, 2]), float(rot[1, 2]), float(rot[2, 2]),
+            vx, vy, vz, wx, wy, wz,
+            float(hole_xy[0]), float(hole_xy[1]),  # type: ignore[index]
+            strict,
+        )
+        return None if res is None else np.array(res)
+
+    def planar_scalar(
+        self,
+        x: float,
+        y: float,
+        z: float,
+        nx: float,
+        ny: float,
+        nz: float,
+        vx: float,
+        vy: float,
+        vz: float,
+        wx: float,
+        wy: float,
+        wz: float,
+        hx: float,
+        hy: float,
+        strict: bool = True,
+    ) -> tuple[float, float, float, float, float, float] | None:
+        """:meth:`wrench_planar` on scalars (the simulation's hot path; no allocations).
+
+        Args: tip (x, y, z) (m), peg axis (nx, ny, nz), tip velocity (m/s), angular velocity
+        (rad/s), hole centre (hx, hy) (m), all world. Returns the wrench tuple or None.
+        """
+        if nz < 0.5:
+            return None
+        gx, gy = nx / nz, ny / nz
+        delta0 = -z
         a = self._a
         gmax = math.hypot(gx, gy) * a
+        if delta0 + gmax <= 0.0:  # the whole face above the plate: exactly no contact
+            self.last_normal_force = 0.0
+            self.last_area = 0.0
+            return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
         if strict and not (delta0 - gmax > 0.0 and delta0 + gmax < self._dmax):
             return None
         k, c = self._k, self._c
@@ -573,32 +608,25 @@ class ElasticFoundation:
         qy = k * gy - c * wx
         if strict and p0 - math.hypot(qx, qy) * a < 0.0:
             return None
-        area, sx, sy, ixx, iyy, ixy = crescent_moments(
-            float(tip[0]) - float(hole_xy[0]), float(tip[1]) - float(hole_xy[1]),  # type: ignore[index]
-            a, self._b,
-        )
-        out = np.zeros(6)
+        area, sx, sy, ixx, iyy, ixy = crescent_moments(x - hx, y - hy, a, self._b)
         if area == 0.0:
             self.last_normal_force = 0.0
             self.last_area = 0.0
-            return out
+            return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
         fz = p0 * area + qx * sx + qy * sy
         mx = p0 * sy + qx * ixy + qy * iyy
         my = -(p0 * sx + qx * ixx + qy * ixy)
+        self.last_area = area
         if fz <= 0.0:
             self.last_normal_force = 0.0
-            self.last_area = area
-            return out
+            return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
         cx, cy = sx / area, sy / area
         ux, uy = vx - wz * cy, vy + wz * cx  # centroid velocity (horizontal)
         vs = max(self._vs, self._mu * fz / self._fric_cap)
         gf = -self._mu * fz / max(math.hypot(ux, uy), vs)
         fx, fy = gf * ux, gf * uy
-        out[0], out[1], out[2] = fx, fy, fz
-        out[3], out[4], out[5] = mx, my, cx * fy - cy * fx
         self.last_normal_force = fz
-        self.last_area = area
-        return out
+        return fx, fy, fz, mx, my, cx * fy - cy * fx
 
     def wrench_quadrature(
         self,
@@ -623,6 +651,10 @@ class ElasticFoundation:
         hx, hy = float(hole_xy[0]), float(hole_xy[1])  # type: ignore[index]
         a, b, ch, dmax = p.peg_radius, p.hole_radius, p.hole_chamfer, p.max_penetration
         af = self._face_radius
+        if tip[2] - a * math.sqrt(max(0.0, 1.0 - rot[2, 2] ** 2)) >= 0.0:
+            self.last_normal_force = 0.0  # the lowest point of the peg is above the plate
+            self.last_area = 0.0
+            return np.zeros(6)
         u = self._u_local @ rot.T  # (n, 3) world ray directions in the face plane
         axis = rot[:, 2]
         ex, ey = tip[0] - hx, tip[1] - hy

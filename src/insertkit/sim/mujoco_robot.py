@@ -83,6 +83,14 @@ class MujocoRobot(Robot):
             and config.sim.contact.path == "auto"
         )
         self._general_method = "quadrature" if config.sim.contact.path == "quadrature" else "auto"
+        if self._fast:
+            self._apply = self._apply_flat
+        elif (
+            g.hole_chamfer_m == 0.0 and g.peg_chamfer_m == 0.0 and self._general_method == "auto"
+        ):
+            self._apply = self._apply_planar
+        else:
+            self._apply = self._apply_general
         self._substeps = config.sim.substeps
         self._period = config.robot.control_period_s
         m, d = self.model, self.data
@@ -98,6 +106,10 @@ class MujocoRobot(Robot):
         self._ctrl = d.ctrl
         self._xfrc = d.xfrc_applied[self._peg]
         self._sens = d.sensordata
+        self._xpos = d.xpos[self._peg]
+        self._xipos = d.xipos[self._peg]
+        self._xmat = d.xmat[self._peg]
+        self._cvel = d.cvel[self._peg]
         self._vel6 = np.zeros(6)
         # sensor model
         self._rng = np.random.default_rng(seed)
@@ -106,6 +118,8 @@ class MujocoRobot(Robot):
         self._noise_i = _NOISE_BLOCK
         self._bias = np.array(list(s.bias_force_n) + list(s.bias_torque_nm), dtype=float)
         self._range = np.array([s.range_force_n] * 3 + [s.range_torque_nm] * 3)
+        self._abs = np.zeros(6)
+        self._sat = np.zeros(6, dtype=bool)
         self._ring = np.zeros((s.tare_samples, 6))
         self._ring_n = 0
         self._ring_i = 0
@@ -176,7 +190,7 @@ class MujocoRobot(Robot):
             self._command_orientation(orientation)
         m, d = self.model, self.data
         step1, step2 = mujoco.mj_step1, mujoco.mj_step2
-        apply = self._apply_flat if self._fast else self._apply_general
+        apply = self._apply
         for _ in range(self._substeps):
             step1(m, d)
             apply()
@@ -213,7 +227,7 @@ class MujocoRobot(Robot):
         self._qpos[0:3] = tip
         self._ctrl[0:3] = tip
         mujoco.mj_forward(m, d)
-        (self._apply_flat if self._fast else self._apply_general)()
+        self._apply()
         mujoco.mj_forward(m, d)
         self._seq = 0
         self._ring_n = 0
@@ -291,6 +305,36 @@ class MujocoRobot(Robot):
         fw[4] = my
         fw[5] = mz
 
+    def _apply_planar(self) -> None:
+        """Foundation wrench for a compliant wrist without chamfers: the planar closed form
+        on scalars (hinges at the tip: the tip moves with ``qvel[0:3]``; ``cvel[peg][0:3]``
+        is the peg's angular velocity, world frame), the quadrature where it declines."""
+        q, v, r, w = self._qpos, self._qvel, self._xmat, self._cvel
+        res = self.foundation.planar_scalar(
+            q[0], q[1], q[2], r[2], r[5], r[8], v[0], v[1], v[2], w[0], w[1], w[2],
+            self._hx, self._hy,
+        )
+        if res is None:
+            self._apply_general()
+            return
+        fx, fy, fz, mx, my, mz = res
+        tip, com = self._xpos, self._xipos
+        rx, ry, rz = tip[0] - com[0], tip[1] - com[1], tip[2] - com[2]
+        xf = self._xfrc
+        xf[0] = fx
+        xf[1] = fy
+        xf[2] = fz
+        xf[3] = mx + ry * fz - rz * fy
+        xf[4] = my + rz * fx - rx * fz
+        xf[5] = mz + rx * fy - ry * fx
+        fw = self._fw
+        fw[0] = fx
+        fw[1] = fy
+        fw[2] = fz
+        fw[3] = mx
+        fw[4] = my
+        fw[5] = mz
+
     def _apply_general(self) -> None:
         """Foundation wrench, general path (tilt, chamfers): quadrature over the peg face."""
         m, d = self.model, self.data
@@ -320,7 +364,9 @@ class MujocoRobot(Robot):
         meas += self._noise[self._noise_i]
         self._noise_i += 1
         rng = self._range
-        self._saturated = bool((np.abs(meas) >= rng).any())
+        np.abs(meas, out=self._abs)
+        np.greater_equal(self._abs, rng, out=self._sat)
+        self._saturated = bool(self._sat.any())
         if self._saturated:
             np.clip(meas, -rng, rng, out=meas)
         self._ring[self._ring_i] = meas
