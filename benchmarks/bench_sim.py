@@ -30,8 +30,9 @@ def _one_core() -> None:
         pass
 
 
-def run_case(cfg: Config, d_mm: tuple[float, float], z_mm: float, seconds: float) -> float:
-    """Simulated seconds per wall second for one case (after a 0.2 s settle)."""
+def run_case(cfg: Config, d_mm: tuple[float, float], z_mm: float, seconds: float) -> tuple[float, float]:
+    """Simulated seconds per wall second and per CPU second for one case (after a 0.2 s
+    settle). The CPU figure is less disturbed by other processes on a shared machine."""
     robot = MujocoRobot(cfg, seed=0)
     target = (d_mm[0] * 1e-3, d_mm[1] * 1e-3, z_mm * 1e-3)
     robot.reset((target[0], target[1], 0.0005))
@@ -39,12 +40,13 @@ def run_case(cfg: Config, d_mm: tuple[float, float], z_mm: float, seconds: float
     for _ in range(int(0.2 / robot.control_period_s)):
         robot.command(target)
     n = int(round(seconds / robot.control_period_s))
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     for _ in range(n):
         robot.command(target)
         robot.read()
-    wall = time.perf_counter() - t0
-    return n * robot.control_period_s / wall
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    sim = n * robot.control_period_s
+    return sim / wall, sim / cpu
 
 
 def main() -> None:
@@ -73,14 +75,19 @@ def main() -> None:
     print(f"machine: {platform.platform()}, {platform.processor() or platform.machine()}, "
           f"{os.cpu_count()} CPUs (measured on one), python {platform.python_version()}")
     print(f"{args.repeats} repeats of {args.seconds:g} simulated s, 280 Hz, default 4 substeps\n")
-    print("| case | sim s / wall s (median) | min | max | us per tick |")
-    print("|---|---:|---:|---:|---:|")
+    print("| case | sim s / wall s (median) | min | max | sim s / CPU s (median) | us per tick (wall) |")
+    print("|---|---:|---:|---:|---:|---:|")
     for name, cfg, d, z in cases:
         seconds = args.seconds if "chamfer" not in name else min(args.seconds, 1.0)
-        rates = [run_case(cfg, d, z, seconds) for _ in range(args.repeats)]
+        runs = [run_case(cfg, d, z, seconds) for _ in range(args.repeats)]
+        rates = [r[0] for r in runs]
         med = statistics.median(rates)
+        cpu = statistics.median(r[1] for r in runs)
         tick_us = 1e6 / (280.0 * med)
-        print(f"| {name} | {med:.1f} | {min(rates):.1f} | {max(rates):.1f} | {tick_us:.0f} |", flush=True)
+        print(
+            f"| {name} | {med:.1f} | {min(rates):.1f} | {max(rates):.1f} | {cpu:.1f} | {tick_us:.0f} |",
+            flush=True,
+        )
 
 
 if __name__ == "__main__":
