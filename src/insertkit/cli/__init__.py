@@ -15,6 +15,8 @@ from insertkit.errors import InsertkitError
 # Command modules register themselves on import (one module per command group).
 from insertkit.cli import config_cmd as _config_cmd  # noqa: E402,F401
 # --- command modules: add one import line per module below this line ---
+from insertkit.cli import train_cmd as _train_cmd  # noqa: E402,F401
+from insertkit.cli import model_report_cmd as _model_report_cmd  # noqa: E402,F401
 from insertkit.cli import collect_cmd as _collect_cmd  # noqa: E402,F401
 from insertkit.cli import demo_cmd as _demo_cmd  # noqa: E402,F401
 from insertkit.cli import dmp_cmd as _dmp_cmd  # noqa: E402,F401

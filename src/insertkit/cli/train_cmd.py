@@ -1,0 +1,60 @@
+"""``insertkit train DATA.h5 --out MODEL_DIR``: fit the GP misalignment models on exploration data."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from insertkit.cli._app import ConfigOption, app, get_config, user_errors
+from insertkit.errors import DataError
+
+
+@app.command("train")
+@user_errors
+def train_command(
+    data: Annotated[Path, typer.Argument(help="exploration dataset (HDF5) written by `insertkit collect`", show_default=False)],
+    out: Annotated[Path, typer.Option("--out", help="model directory to write (model.json + arrays.npz)", show_default=False)],
+    config: ConfigOption = None,
+) -> None:
+    """Fit the GP regressors (dx, dy) and sign classifiers on the trials that rested on the rim.
+
+    The model settings (section [model]) and the seed come from --config if given, else from the
+    configuration stored in the dataset.
+    """
+    from rich.console import Console
+
+    from insertkit.learning.dataset import read_steady
+    from insertkit.learning.model_report import contact_trials
+    from insertkit.learning.models import MIN_TRAIN_POINTS, MisalignmentModel
+
+    steady = read_steady(data)
+    cfg = get_config(config) if config is not None else steady.config
+    mask, counts = contact_trials(steady.wrench, steady.d, steady.inserted)
+    if counts["n_contact"] < MIN_TRAIN_POINTS:
+        raise DataError(
+            f"{data}: only {counts['n_contact']} of {counts['n_trials']} trials rested on the rim with a steady "
+            f"wrench ({counts['n_inserted']} inserted, {counts['n_not_settled']} never settled); "
+            f"training needs at least {MIN_TRAIN_POINTS}"
+        )
+    console = Console(stderr=True)
+    t0 = time.perf_counter()
+    with console.status(f"fitting 4 Gaussian processes on {counts['n_contact']} trials ..."):
+        model = MisalignmentModel(cfg.model, random_state=cfg.seed).fit(steady.wrench[mask], steady.d[mask])
+        model.save(out)
+    elapsed = time.perf_counter() - t0
+    held = model.n_train_
+    typer.echo(
+        f"trained on {counts['n_contact']} of {counts['n_trials']} trials "
+        f"({counts['n_inserted']} inserted and {counts['n_not_settled']} never settled left out)"
+        + (f"; the model holds a seeded subsample of {held} (model.max_train_points)" if held < counts["n_contact"] else "")
+    )
+    for name, kernel in model.summary()["kernels"].items():
+        typer.echo(f"  {name}: {kernel}")
+    for note in model.fit_warnings_:
+        if "close to the specified" in note:
+            continue  # a length scale at its upper bound: that input is irrelevant, as expected for Fz/Mz
+        typer.echo(f"  note: {note.splitlines()[0]}")
+    typer.echo(f"fit time {model.fit_time_s_:.1f} s (total {elapsed:.1f} s); wrote {out.resolve()}")

@@ -1,0 +1,508 @@
+"""The paper's model figures from exploration data: Table I, Fig. 5, Fig. 6 and a learning curve.
+
+Input: arrays of a dataset (one row per trial): ``wrench`` (N, 6) steady contact wrench
+[Fx, Fy, Fz, Mx, My, Mz] (N, N*m, sensor frame), ``d`` (N, 2) misalignment (m, peg minus
+hole), ``inserted`` (N,) bool. Only trials that rested on the rim with a finite steady
+wrench are used (:func:`contact_trials`).
+
+* Table I (paper, section VI-C): held-out direction accuracy per axis of the GP
+  classifiers, P(d_j > 0) > 1/2 against d_j > 0, on a seeded split (default 75/25).
+  The same held-out trials give the regression RMSE over |d| <= R (the disc where the
+  paper says the inverse map is a function) and over the whole square.
+* Fig. 5 (section VI-B): the six steady wrench components against dy for the trials in a
+  band |dx - x0| < tol (default x0 = 0, where a uniform square sampling is as dense as
+  anywhere and the physics is symmetric; tol = 1 mm).
+* Fig. 6: regression RMSE against |d| in bins from 0 to R*sqrt(2), mean and spread over
+  50 GP regressors, each trained and tested on its own seeded random split of the
+  trials. To keep it fast the 50 regressors reuse the Table-I model's fitted
+  hyperparameters (``optimizer=None``; only the Cholesky solve is redone): the spread
+  is that of the data subsets, not of hyperparameter fits.
+* Learning curve (beyond the paper): held-out direction accuracy against the number of
+  training trials (50, 100, 200, 400, 800, 1200, capped at what the data holds), several
+  seeded repeats; every fit optimises its own hyperparameters on its own subset (nothing
+  learned from the larger sets leaks in), with ``n_restarts_optimizer = 0`` for speed.
+
+:func:`compute_model_report` returns all numbers as a JSON-ready dict;
+:func:`write_model_report` draws the PNGs (matplotlib's Agg canvas, no display) and
+writes Table I as markdown and JSON.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import math
+import time
+import warnings
+from collections.abc import Callable, Iterator, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from matplotlib.figure import Figure
+from numpy.typing import ArrayLike, NDArray
+from sklearn.gaussian_process import GaussianProcessRegressor
+from threadpoolctl import threadpool_limits
+
+from insertkit.config import Config
+from insertkit.errors import DataError
+from insertkit.learning.models import (
+    AXES,
+    FEATURE_UNITS,
+    FEATURES,
+    MIN_TRAIN_POINTS,
+    REGRESSOR_JITTER,
+    MisalignmentModel,
+    Standardizer,
+    kernel_from_spec,
+)
+
+__all__ = [
+    "PAPER_TABLE1",
+    "Progress",
+    "check_report_input",
+    "compute_model_report",
+    "contact_trials",
+    "table1_markdown",
+    "write_model_report",
+]
+
+#: Table I of the paper: direction accuracy of the GP classifiers.
+PAPER_TABLE1 = {"x": 0.97, "y": 1.0}
+DEFAULT_LEARNING_CURVE_SIZES = (50, 100, 200, 400, 800, 1200)
+
+#: progress(stage, done, total): stage is "table1", "fig6" or "learning_curve".
+Progress = Callable[[str, int, int], None]
+
+
+def contact_trials(
+    wrench: ArrayLike, d: ArrayLike, inserted: ArrayLike
+) -> tuple[NDArray[np.bool_], dict[str, int]]:
+    """Which trials rested on the rim with a usable steady wrench.
+
+    Args:
+        wrench: (N, 6) steady wrench (N, N*m); NaN where the contact never settled.
+        d: (N, 2) labels (m).
+        inserted: (N,) bool.
+
+    Returns:
+        (mask (N,) bool, counts) with counts ``n_trials``, ``n_inserted``,
+        ``n_not_settled`` (not inserted, non-finite wrench or label) and ``n_contact``.
+
+    Raises:
+        DataError: shapes that do not match.
+    """
+    w = np.asarray(wrench, dtype=np.float64)
+    y = np.asarray(d, dtype=np.float64)
+    ins = np.asarray(inserted)
+    if w.ndim != 2 or w.shape[1] != 6:
+        raise DataError(f"wrench must have shape (N, 6), got {w.shape}")
+    if y.shape != (len(w), 2):
+        raise DataError(f"d must have shape ({len(w)}, 2), got {y.shape}")
+    if ins.shape != (len(w),) or ins.dtype != np.bool_:
+        raise DataError(f"inserted must be a bool array of shape ({len(w)},), got {ins.dtype} {ins.shape}")
+    finite = np.isfinite(w).all(axis=1) & np.isfinite(y).all(axis=1)
+    mask = ~ins & finite
+    counts = {
+        "n_trials": int(len(w)),
+        "n_inserted": int(ins.sum()),
+        "n_not_settled": int((~ins & ~finite).sum()),
+        "n_contact": int(mask.sum()),
+    }
+    return mask, counts
+
+
+def check_report_input(
+    wrench: ArrayLike, d: ArrayLike, inserted: ArrayLike, *, test_fraction: float = 0.25
+) -> tuple[NDArray[np.bool_], dict[str, int], int, int]:
+    """:func:`contact_trials` plus the split sizes: (mask, counts, n_train, n_test).
+
+    Raises:
+        DataError: malformed arrays, or fewer than MIN_TRAIN_POINTS contact trials left
+            for training after holding out ``test_fraction`` of them.
+    """
+    if not 0 < test_fraction < 1:
+        raise DataError(f"test_fraction must be in (0, 1), got {test_fraction}")
+    mask, counts = contact_trials(wrench, d, inserted)
+    n = counts["n_contact"]
+    n_test = max(1, int(round(test_fraction * n)))
+    n_train = n - n_test
+    if n_train < MIN_TRAIN_POINTS:
+        raise DataError(
+            f"too few non-inserted trials with a steady wrench: {n} of {counts['n_trials']} "
+            f"({counts['n_inserted']} inserted, {counts['n_not_settled']} never settled); the report needs "
+            f"at least {MIN_TRAIN_POINTS} for training plus {n_test} held out"
+        )
+    return mask, counts, n_train, n_test
+
+
+def _sign_accuracy(prob: NDArray, d: NDArray) -> dict[str, float]:
+    ok = (prob > 0.5) == (d > 0)
+    return {a: float(ok[:, j].mean()) for j, a in enumerate(AXES)}
+
+
+def _rmse_mm(err: NDArray, mask: NDArray) -> dict[str, Any]:
+    n = int(mask.sum())
+    if n == 0:
+        return {"x": None, "y": None, "n": 0}
+    r = np.sqrt((err[mask] ** 2).mean(axis=0)) * 1e3
+    return {"x": float(r[0]), "y": float(r[1]), "n": n}
+
+
+def _none_if_nan(values: Sequence[float]) -> list[float | None]:
+    return [None if not math.isfinite(v) else float(v) for v in values]
+
+
+def _fixed_kernel_errors(
+    kernels: dict[str, Any], x_tr: NDArray, y_tr: NDArray, x_te: NDArray, y_te: NDArray
+) -> NDArray[np.float64]:
+    """Prediction errors (n_te, 2) (m) of GP regressors with fixed hyperparameters.
+
+    The same preprocessing as :class:`MisalignmentModel` (standardised wrench and targets),
+    ``optimizer=None``: only K and its Cholesky factor are computed.
+    """
+    sc = Standardizer.fit(x_tr)
+    z_tr, z_te = sc.transform(x_tr), sc.transform(x_te)
+    mean = y_tr.mean(axis=0)
+    std = y_tr.std(axis=0)
+    std = np.where(std > 0, std, 1.0)
+    err = np.empty_like(y_te)
+    for j, axis in enumerate(AXES):
+        gpr = GaussianProcessRegressor(
+            kernel_from_spec(kernels[f"regressor_{axis}"], f"regressor_{axis}"),
+            alpha=REGRESSOR_JITTER,
+            optimizer=None,
+        ).fit(z_tr, (y_tr[:, j] - mean[j]) / std[j])
+        err[:, j] = mean[j] + std[j] * gpr.predict(z_te) - y_te[:, j]
+    return err
+
+
+def compute_model_report(
+    wrench: ArrayLike,
+    d: ArrayLike,
+    inserted: ArrayLike,
+    *,
+    config: Config | None = None,
+    seed: int | None = None,
+    test_fraction: float = 0.25,
+    n_subset_models: int = 50,
+    n_bins: int = 7,
+    learning_curve_sizes: Sequence[int] = DEFAULT_LEARNING_CURVE_SIZES,
+    learning_curve_repeats: int = 3,
+    fig5_x0_m: float = 0.0,
+    fig5_tol_m: float = 0.001,
+    progress: Progress | None = None,
+) -> dict[str, Any]:
+    """All numbers of Table I, Fig. 5, Fig. 6 and the learning curve, as a JSON-ready dict.
+
+    Args:
+        wrench, d, inserted: the dataset's arrays (see the module docstring).
+        config: R (``config.exploration_radius_m``) and the model settings
+            (``config.model``); None: the defaults.
+        seed: seed of every split and subset; None: ``config.seed``.
+        test_fraction: held-out share for Table I, the learning curve and each Fig. 6 model.
+        n_subset_models: the number of Fig. 6 regressors.
+        n_bins: Fig. 6 bins of |d| from 0 to R*sqrt(2).
+        learning_curve_sizes: numbers of training trials; sizes above the training split
+            are dropped and the whole split is added as the last size.
+        learning_curve_repeats: seeded repeats per size.
+        fig5_x0_m, fig5_tol_m: the Fig. 5 band |dx - x0| < tol (m).
+        progress: called as progress(stage, done, total).
+
+    Returns:
+        A dict with ``sign_accuracy`` {"x", "y"}, ``rmse_mm`` {"disc", "square"} (each
+        {"x", "y", "n"}), ``rmse_mm_by_bin`` {"edges_mm", "x", "y", "x_std", "y_std", ...},
+        ``learning_curve``, ``fig5``, ``table1``, ``counts``, ``kernels``, ``timings_s``
+        and the settings used. Empty bins are None.
+
+    Raises:
+        DataError: fewer than MIN_TRAIN_POINTS training or no held-out contact trials,
+            or malformed arrays.
+    """
+    cfg = config if config is not None else Config()
+    seed = cfg.seed if seed is None else int(seed)
+    if n_subset_models < 1 or n_bins < 1 or learning_curve_repeats < 1:
+        raise DataError("n_subset_models, n_bins and learning_curve_repeats must be >= 1")
+    mask, counts, n_train, n_test = check_report_input(wrench, d, inserted, test_fraction=test_fraction)
+    w_all = np.asarray(wrench, dtype=np.float64)
+    d_all = np.asarray(d, dtype=np.float64)
+    w, y = w_all[mask], d_all[mask]
+    n = len(w)
+    radius = cfg.exploration_radius_m
+    report_progress = progress if progress is not None else (lambda stage, done, total: None)
+    timings: dict[str, float] = {}
+
+    # ---------------------------------------------------------------- Table I
+    report_progress("table1", 0, 1)
+    t0 = time.perf_counter()
+    rng = np.random.default_rng([seed, 0])
+    perm = rng.permutation(n)
+    test_idx, train_idx = np.sort(perm[:n_test]), np.sort(perm[n_test:])
+    model = MisalignmentModel(cfg.model, random_state=seed).fit(w[train_idx], y[train_idx])
+    mean, _, prob = model.predict(w[test_idx])
+    err = mean - y[test_idx]
+    d_norm = np.linalg.norm(y[test_idx], axis=1)
+    sign_accuracy = _sign_accuracy(prob, y[test_idx])
+    reg_sign = {a: float(((mean[:, j] > 0) == (y[test_idx, j] > 0)).mean()) for j, a in enumerate(AXES)}
+    rmse = {"disc": _rmse_mm(err, d_norm <= radius), "square": _rmse_mm(err, np.ones(len(err), bool))}
+    timings["table1_fit"] = model.fit_time_s_
+    report_progress("table1", 1, 1)
+
+    # ---------------------------------------------------------------- Fig. 6
+    t1 = time.perf_counter()
+    edges = np.linspace(0.0, radius * math.sqrt(2.0), n_bins + 1)
+    per_model = np.full((n_subset_models, n_bins, 2), np.nan)
+    n_in_bin = np.zeros(n_bins, dtype=np.int64)
+    cap = cfg.model.max_train_points
+    with threadpool_limits(limits=1, user_api="blas"):
+        for i in range(n_subset_models):
+            r = np.random.default_rng([seed, 1, i])
+            p = r.permutation(n)
+            te, tr = p[:n_test], p[n_test:]
+            if len(tr) > cap:
+                tr = r.choice(tr, cap, replace=False)
+            e = _fixed_kernel_errors(model.kernels_, w[tr], y[tr], w[te], y[te])
+            b = np.digitize(np.linalg.norm(y[te], axis=1), edges[1:-1])  # bin index 0..n_bins-1
+            for k in range(n_bins):
+                sel = b == k
+                n_in_bin[k] += int(sel.sum())
+                if sel.any():
+                    per_model[i, k] = np.sqrt((e[sel] ** 2).mean(axis=0)) * 1e3
+            report_progress("fig6", i + 1, n_subset_models)
+    with _quiet_nan_warnings():
+        bin_mean = np.nanmean(per_model, axis=0)
+        bin_std = np.nanstd(per_model, axis=0)
+    timings["fig6"] = time.perf_counter() - t1
+
+    # ---------------------------------------------------------------- learning curve
+    t2 = time.perf_counter()
+    sizes = sorted({int(s) for s in learning_curve_sizes if MIN_TRAIN_POINTS <= int(s) < n_train})
+    sizes.append(n_train)
+    lc_cfg = cfg.model.model_copy(update={"n_restarts_optimizer": 0})
+    acc = np.full((len(sizes), learning_curve_repeats, 2), np.nan)
+    lc_rmse = np.full((len(sizes), learning_curve_repeats, 2), np.nan)
+    skipped = 0
+    total = len(sizes) * learning_curve_repeats
+    done = 0
+    disc_test = d_norm <= radius
+    for si, size in enumerate(sizes):
+        for rep in range(learning_curve_repeats):
+            if size == n_train and rep > 0 and n_train <= cfg.model.hyperopt_points:
+                done += 1  # the whole split with no subsampling: every repeat would be the same fit
+                report_progress("learning_curve", done, total)
+                continue
+            r = np.random.default_rng([seed, 2, size, rep])
+            sub = train_idx if size == n_train else r.choice(train_idx, size, replace=False)
+            try:
+                m = MisalignmentModel(lc_cfg, random_state=int(r.integers(2**31))).fit(w[sub], y[sub])
+            except DataError:  # e.g. a small subset with every dx on one side
+                skipped += 1
+            else:
+                mu, _, pr = m.predict(w[test_idx])
+                acc[si, rep] = [((pr[:, j] > 0.5) == (y[test_idx, j] > 0)).mean() for j in range(2)]
+                if disc_test.any():
+                    lc_rmse[si, rep] = np.sqrt(((mu - y[test_idx])[disc_test] ** 2).mean(axis=0)) * 1e3
+            done += 1
+            report_progress("learning_curve", done, total)
+    with _quiet_nan_warnings():
+        acc_mean, acc_std = np.nanmean(acc, axis=1), np.nanstd(acc, axis=1)
+        lr_mean, lr_std = np.nanmean(lc_rmse, axis=1), np.nanstd(lc_rmse, axis=1)
+    timings["learning_curve"] = time.perf_counter() - t2
+
+    # ---------------------------------------------------------------- Fig. 5
+    band = mask & (np.abs(d_all[:, 0] - fig5_x0_m) < fig5_tol_m)
+    order = np.argsort(d_all[band, 1])
+    w_band = w_all[band][order]
+    fig5 = {
+        "x0_mm": fig5_x0_m * 1e3,
+        "tol_mm": fig5_tol_m * 1e3,
+        "n": int(band.sum()),
+        "dy_mm": [float(v) for v in d_all[band, 1][order] * 1e3],
+        "wrench": {name: [float(v) for v in w_band[:, k]] for k, name in enumerate(FEATURES)},
+        "units": dict(zip(FEATURES, FEATURE_UNITS)),
+        "selection": f"contact trials with |dx - {fig5_x0_m * 1e3:g} mm| < {fig5_tol_m * 1e3:g} mm",
+    }
+    timings["total"] = time.perf_counter() - t0
+
+    return {
+        "sign_accuracy": sign_accuracy,
+        "regression_sign_accuracy": reg_sign,
+        "rmse_mm": rmse,
+        "rmse_mm_by_bin": {
+            "edges_mm": [float(v) for v in edges * 1e3],
+            "x": _none_if_nan(bin_mean[:, 0]),
+            "y": _none_if_nan(bin_mean[:, 1]),
+            "x_std": _none_if_nan(bin_std[:, 0]),
+            "y_std": _none_if_nan(bin_std[:, 1]),
+            "n_models": n_subset_models,
+            "n_test_per_bin": [int(v) for v in n_in_bin],
+            "method": (
+                f"{n_subset_models} GP regressors, each trained on a seeded random {1 - test_fraction:.0%} "
+                f"of the contact trials (at most {cap}) and tested on the rest; hyperparameters fixed to the "
+                "Table I model's (optimizer=None); mean and standard deviation over the models of the "
+                "per-bin RMSE"
+            ),
+        },
+        "learning_curve": {
+            "n_train": sizes,
+            "accuracy_x_mean": _none_if_nan(acc_mean[:, 0]),
+            "accuracy_x_std": _none_if_nan(acc_std[:, 0]),
+            "accuracy_y_mean": _none_if_nan(acc_mean[:, 1]),
+            "accuracy_y_std": _none_if_nan(acc_std[:, 1]),
+            "rmse_disc_mm_x_mean": _none_if_nan(lr_mean[:, 0]),
+            "rmse_disc_mm_y_mean": _none_if_nan(lr_mean[:, 1]),
+            "rmse_disc_mm_x_std": _none_if_nan(lr_std[:, 0]),
+            "rmse_disc_mm_y_std": _none_if_nan(lr_std[:, 1]),
+            "repeats": learning_curve_repeats,
+            "skipped_fits": skipped,
+            "n_test": n_test,
+            "method": (
+                "seeded random subsets of the Table I training split, tested on its held-out trials; "
+                "each fit optimises its own hyperparameters (n_restarts_optimizer=0)"
+            ),
+        },
+        "fig5": fig5,
+        "table1": {
+            "sign_accuracy": sign_accuracy,
+            "paper": dict(PAPER_TABLE1),
+            "n_train": int(n_train),
+            "n_test": int(n_test),
+            "n_model_points": int(model.n_train_),
+            "test_fraction": test_fraction,
+            "seed": seed,
+        },
+        "counts": {**counts, "n_train": int(n_train), "n_test": int(n_test)},
+        "kernels": model.summary()["kernels"],
+        "radius_mm": radius * 1e3,
+        "seed": seed,
+        "timings_s": timings,
+    }
+
+
+@contextlib.contextmanager
+def _quiet_nan_warnings() -> Iterator[None]:
+    """Silence numpy's 'Mean of empty slice' for bins no model saw (they become None)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        yield
+
+
+# --------------------------------------------------------------------------- output
+
+
+def table1_markdown(report: dict[str, Any]) -> str:
+    """Table I as a markdown table (ours beside the paper's)."""
+    t = report["table1"]
+    lines = [
+        "Table I: direction accuracy of the GP classifiers on held-out trials",
+        "",
+        "| Axis | Classification accuracy (ours) | Paper |",
+        "|---|---|---|",
+    ]
+    for a in AXES:
+        lines.append(f"| {a.upper()} | {t['sign_accuracy'][a]:.3f} | {t['paper'][a]:.2f} |")
+    lines += [
+        "",
+        f"n_train = {t['n_train']}, n_test = {t['n_test']} (seeded split, seed {t['seed']}, "
+        f"{t['test_fraction']:.0%} held out); the model holds {t['n_model_points']} training points.",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def _plot_fig5(report: dict[str, Any], path: Path) -> None:
+    f5 = report["fig5"]
+    fig = Figure(figsize=(12, 6))
+    axes = fig.subplots(2, 3, sharex=True)
+    dy = np.asarray(f5["dy_mm"], dtype=float)
+    for k, (name, ax) in enumerate(zip(FEATURES, axes.flat)):
+        scale, unit = (1e3, "mN*m") if k >= 3 else (1.0, "N")
+        v = np.asarray(f5["wrench"][name], dtype=float) * scale
+        ax.plot(dy, v, "o", ms=3, alpha=0.7)
+        if len(dy) >= 8:  # binned medians as a guide to the eye (empty bins break the line)
+            bins = np.linspace(dy.min(), dy.max(), 13)
+            idx = np.clip(np.digitize(dy, bins[1:-1]), 0, 11)
+            med = np.array([np.median(v[idx == b]) if (idx == b).any() else np.nan for b in range(12)])
+            ax.plot(0.5 * (bins[1:] + bins[:-1]), med, "-", lw=1.2, color="k", label="binned median")
+        ax.set_ylabel(f"{name} [{unit}]")
+        ax.grid(alpha=0.3)
+        if k >= 3:
+            ax.set_xlabel("dy [mm]")
+    if f5["n"] == 0:
+        axes.flat[0].text(0.5, 0.5, "no trials in the band", transform=axes.flat[0].transAxes, ha="center")
+    fig.suptitle(
+        f"Fig. 5: steady contact wrench against dy at dx = {f5['x0_mm']:g} mm "
+        f"(|dx - x0| < {f5['tol_mm']:g} mm, {f5['n']} trials)"
+    )
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+
+
+def _plot_fig6(report: dict[str, Any], path: Path) -> None:
+    rb = report["rmse_mm_by_bin"]
+    edges = np.asarray(rb["edges_mm"], dtype=float)
+    centres = 0.5 * (edges[1:] + edges[:-1])
+    fig = Figure(figsize=(7, 4.5))
+    ax = fig.subplots()
+    for a, marker in zip(AXES, ("o", "s")):
+        m = np.array([np.nan if v is None else v for v in rb[a]], dtype=float)
+        s = np.array([np.nan if v is None else v for v in rb[f"{a}_std"]], dtype=float)
+        ax.errorbar(centres, m, yerr=s, marker=marker, capsize=3, label=f"d{a}")
+    ax.axvline(report["radius_mm"], color="k", ls=":", lw=0.8, label="|d| = R")
+    ax.set_xlabel("misalignment |d| [mm]")
+    ax.set_ylabel("RMSE [mm]")
+    ax.set_xlim(0, edges[-1])
+    ax.set_ylim(bottom=0)
+    ax.grid(alpha=0.3)
+    ax.legend()
+    ax.set_title(f"Fig. 6: regression RMSE, mean and std over {rb['n_models']} GP models", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+
+
+def _plot_learning_curve(report: dict[str, Any], path: Path) -> None:
+    lc = report["learning_curve"]
+    n = np.asarray(lc["n_train"], dtype=float)
+    fig = Figure(figsize=(7, 4.5))
+    ax = fig.subplots()
+    for a, marker in zip(AXES, ("o", "s")):
+        m = np.array([np.nan if v is None else v for v in lc[f"accuracy_{a}_mean"]], dtype=float)
+        s = np.array([np.nan if v is None else v for v in lc[f"accuracy_{a}_std"]], dtype=float)
+        ax.errorbar(n, m, yerr=s, marker=marker, capsize=3, label=f"sign of d{a}")
+    ax.axhline(0.97, color="k", ls=":", lw=0.8, label="target 0.97")
+    ax.set_xscale("log")
+    ax.set_xticks(n, [str(int(v)) for v in n])
+    ax.minorticks_off()
+    ax.set_xlabel("training trials")
+    ax.set_ylabel("held-out direction accuracy")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend()
+    ax.set_title(f"Direction accuracy against training set size ({lc['repeats']} seeded repeats)", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+
+
+def write_model_report(report: dict[str, Any], out_dir: str | Path) -> dict[str, Path]:
+    """Write table1.md, table1.json, fig5.png, fig6.png and learning_curve.png into ``out_dir``.
+
+    Returns the paths by name ("table1_md", "table1_json", "fig5", "fig6", "learning_curve").
+    """
+    out = Path(out_dir)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise DataError(f"cannot create output directory {out}: {exc}") from None
+    paths = {
+        "table1_md": out / "table1.md",
+        "table1_json": out / "table1.json",
+        "fig5": out / "fig5.png",
+        "fig6": out / "fig6.png",
+        "learning_curve": out / "learning_curve.png",
+    }
+    paths["table1_md"].write_text(table1_markdown(report), encoding="utf-8")
+    table1 = {**report["table1"], "rmse_mm": report["rmse_mm"]}
+    paths["table1_json"].write_text(json.dumps(table1, indent=2) + "\n", encoding="utf-8")
+    _plot_fig5(report, paths["fig5"])
+    _plot_fig6(report, paths["fig6"])
+    _plot_learning_curve(report, paths["learning_curve"])
+    return paths
