@@ -10,7 +10,7 @@ from typing import Annotated
 import typer
 
 from insertkit.cli._app import ConfigOption, app, get_config, user_errors
-from insertkit.cli._progress import trial_progress
+from insertkit.progress import trial_progress
 from insertkit.errors import ConfigError, ModelError
 
 

@@ -52,7 +52,7 @@ class ReproduceCounts:
 
     @classmethod
     def quick(cls) -> ReproduceCounts:
-        return cls(exploration_trials=200, moving_hole_trials=20, error_added_trials=20)
+        return cls(exploration_trials=300, moving_hole_trials=25, error_added_trials=25)
 
 
 Log = Callable[[str], None]
@@ -119,6 +119,7 @@ def reproduce(
     from insertkit.learning.dataset import read_steady
     from insertkit.learning.demonstration import Demonstration, scripted_demonstration
     from insertkit.learning.models import MisalignmentModel
+    from insertkit.progress import trial_progress
     from insertkit.sim import MujocoRobot
 
     out = Path(out_dir)
@@ -180,22 +181,35 @@ def reproduce(
     t = time.perf_counter()
     table: dict[str, Any] = {}
     for protocol, n in (("moving-hole", counts.moving_hole_trials), ("error-added", counts.error_added_trials)):
-        for controller in ("lfd+sl", "lfd"):
-            doc = run_protocol(
-                config,
-                model_dir=model_dir,
-                skill_path=skill_path,
-                protocol=protocol,
-                controller=controller,
-                trials=n,
-                seed=s,
-                workers=workers,
-            )
-            (out / f"table2_{protocol}_{controller.replace('+', '_')}.json").write_text(json.dumps(doc, indent=2) + "\n")
-            if controller == "lfd+sl" and protocol == "error-added":
+        for controller, strategy in (("lfd+sl", "sign"), ("lfd+sl", "regression"), ("lfd", "sign")):
+            cfg_run = config.with_updates(insertion={"strategy": strategy})
+            label = controller if strategy == "sign" else f"{controller}[{strategy}]"
+            with trial_progress() as bar:
+                task = bar.add_task(f"{protocol} {label}", total=n, status="")
+                ok = [0]
+
+                def tick(o: Any, bar: Any = bar, task: Any = task, ok: list[int] = ok) -> None:
+                    ok[0] += o.success
+                    bar.update(task, advance=1, status=f"{ok[0]} ok")
+
+                doc = run_protocol(
+                    cfg_run,
+                    model_dir=model_dir,
+                    skill_path=skill_path,
+                    protocol=protocol,
+                    controller=controller,
+                    trials=n,
+                    seed=s,
+                    workers=workers,
+                    progress=tick,
+                )
+            doc["strategy"] = strategy
+            name = label.replace("+", "_").replace("[", "_").replace("]", "")
+            (out / f"table2_{protocol}_{name}.json").write_text(json.dumps(doc, indent=2) + "\n")
+            if label == "lfd+sl" and protocol == "error-added":
                 _insertion_traces(doc, config, out / "insertion_traces.png")
-            table[f"{protocol}/{controller}"] = {k: v for k, v in doc.items() if k != "per_trial"}
-            log(f"{protocol:12s} {controller:7s} {doc['successes']}/{doc['trials']}")
+            table[f"{protocol}/{label}"] = {k: v for k, v in doc.items() if k != "per_trial"}
+            log(f"{protocol:12s} {label:18s} {doc['successes']}/{doc['trials']}")
     results["table2"] = table
     timings["table2_s"] = time.perf_counter() - t
     timings["total_s"] = time.perf_counter() - t_all
@@ -237,9 +251,21 @@ def _plot_dmp(skill: Any, demo: Any, config: Config, path: Path) -> None:
 
 
 def _model_report(data: Any, config: Config, out: Path, seed: int) -> dict[str, Any]:
-    from insertkit.learning.model_report import write_model_report
+    """Table I, Fig. 5, Fig. 6 and the learning curve (insertkit.learning.model_report)."""
+    from insertkit.learning.model_report import compute_model_report, write_model_report
 
-    return write_model_report(data, config=config, out_dir=out, seed=seed)
+    report = compute_model_report(data.wrench, data.d, data.inserted, config=config, seed=seed)
+    write_model_report(report, out)
+    return report
+
+
+def _g(d: Any, *keys: str, default: Any = float("nan")) -> Any:
+    """Nested lookup that tolerates a missing or None entry."""
+    for k in keys:
+        if not isinstance(d, dict) or d.get(k) is None:
+            return default
+        d = d[k]
+    return d
 
 
 def _fmt_rate(entry: dict[str, Any]) -> str:
@@ -272,16 +298,33 @@ def write_report(path: Path, results: dict[str, Any], config: Config) -> None:
         f"(misalignment uniform in [-R, R]^2, R = {1e3 * config.exploration_radius_m:.0f} mm; median settle time "
         f"{ex['median_settle_time_s']:.2f} s).",
         "",
+        f"Regression RMSE of the GP mean (held out): |d| <= R: dx {_g(mr, 'rmse_mm', 'disc', 'x'):.2f} mm, "
+        f"dy {_g(mr, 'rmse_mm', 'disc', 'y'):.2f} mm; whole square: dx {_g(mr, 'rmse_mm', 'square', 'x'):.2f} mm, "
+        f"dy {_g(mr, 'rmse_mm', 'square', 'y'):.2f} mm.",
+        "",
+        "Direction accuracy against the number of training trials (mean of seeded repeats, x / y): "
+        + ", ".join(
+            f"{n}: {ax:.3f} / {ay:.3f}"
+            for n, ax, ay in zip(
+                _g(mr, "learning_curve", "n_train", default=[]),
+                _g(mr, "learning_curve", "accuracy_x_mean", default=[]),
+                _g(mr, "learning_curve", "accuracy_y_mean", default=[]),
+            )
+            if ax is not None and ay is not None
+        )
+        + ".",
+        "",
         "## Table II: insertion success (95% Wilson interval)",
         "",
-        "| experiment | LfD+SL (ours) | LfD+SL (paper) | LfD (ours) | LfD (paper) |",
-        "|---|---|---|---|---|",
+        "| experiment | LfD+SL (ours) | LfD+SL (paper) | LfD (ours) | LfD (paper) | LfD+SL, regression step (beyond the paper) |",
+        "|---|---|---|---|---|---|",
     ]
     for protocol, name in (("moving-hole", "Moving the hole"), ("error-added", "Error added at known location")):
         ps, pn = PAPER_TABLE_II[(protocol, "lfd+sl")]
         ls_, ln = PAPER_TABLE_II[(protocol, "lfd")]
         lines.append(
-            f"| {name} | {_fmt_rate(t2[f'{protocol}/lfd+sl'])} | {ps}/{pn} | {_fmt_rate(t2[f'{protocol}/lfd'])} | {ls_}/{ln} |"
+            f"| {name} | {_fmt_rate(t2[f'{protocol}/lfd+sl'])} | {ps}/{pn} | {_fmt_rate(t2[f'{protocol}/lfd'])} | {ls_}/{ln} "
+            f"| {_fmt_rate(t2[f'{protocol}/lfd+sl[regression]'])} |"
         )
     lines += ["", "| run | attempts (mean / max) | robot time per trial, s (median / max) | max contact force, N | failures |", "|---|---|---|---|---|"]
     for key, e in t2.items():
@@ -291,6 +334,10 @@ def write_report(path: Path, results: dict[str, Any], config: Config) -> None:
             f"{e['robot_time_s']['max']:.1f} | {e['max_force_n']:.1f} | {fails} |"
         )
     lines += [
+        "",
+        "LfD+SL is the paper's controller: GP classifier direction per axis, 2 mm unit steps that halve when the "
+        "predicted sign flips. The regression variant first moves by the GP regression's mean estimate of the "
+        "misalignment (where the classifier is confident) and then falls back to the same sign steps.",
         "",
         f"The hard force limit is {config.safety.force_limit_n:.0f} N.",
         "",

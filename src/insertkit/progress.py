@@ -1,4 +1,4 @@
-"""Rich progress bars with rate and ETA, shared by the long commands."""
+"""Rich progress bars with rate and ETA (on stderr), shared by the long-running stages."""
 
 from __future__ import annotations
 
