@@ -1,0 +1,486 @@
+"""Bad input on the command line (issue 6): every command rejects it cleanly.
+
+Each case runs ``python -m insertkit ...`` as a subprocess with one bad input (a
+missing file, a non-number, a value out of range, an unknown option, a corrupt
+.h5/.json/.csv, a malformed or invalid ``--config``) and requires
+
+* exit code 2,
+* exactly one line on stderr, ``insertkit: error: ...``, that names what is wrong
+  (the case's keywords), and no traceback anywhere,
+* nothing on stdout and no output file: bad input is rejected before work starts.
+
+The other arguments of a case are valid and would start real work (a descent, a
+collection, a whole reproduction) if the bad input slipped through, so a case that
+is not rejected shows up as output, a file or the per-case timeout.
+
+Speed: the cases are independent processes, so the module runs them all at once on
+a small thread pool (one process per core) the first time a case asks for its result,
+and each test only checks its own. ``train`` and ``model-report`` cases are skipped
+while ``insertkit --help`` does not list those commands.
+
+Cases marked xfail(strict=True) are bugs in other modules' commands, reported to
+their owners; the reason says what happens today. When one is fixed the case XPASSes
+and fails the suite: drop its mark then.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+TIMEOUT_S = 120.0  # a rejected input takes about a second; this is the "it started working" alarm
+ONE_LINE = re.compile(r"^insertkit: error: \S.*$")
+
+
+@dataclass(frozen=True)
+class Case:
+    """One bad invocation.
+
+    Attributes:
+        id: test id.
+        argv: arguments after ``insertkit``; ``{name}`` refers to a file of the
+            ``inputs`` fixture, ``{work}`` to an empty folder of this case alone.
+        keywords: substrings the error line must contain (case-insensitive).
+        absent: paths (templates) that must not exist afterwards (outputs not written).
+        copy: (input name, file name) pairs copied into ``{work}`` first (for inputs a
+            command may touch, such as a dataset it would lock).
+        bug: if set, the case is a known bug elsewhere: xfail(strict=True) with this reason.
+    """
+
+    id: str
+    argv: tuple[str, ...]
+    keywords: tuple[str, ...]
+    absent: tuple[str, ...] = ()
+    copy: tuple[tuple[str, str], ...] = ()
+    bug: str | None = None
+
+    @property
+    def command(self) -> str:
+        """The command name ("dmp fit", "probe", ...) or "" for the top level."""
+        if not self.argv or self.argv[0].startswith("-"):
+            return ""
+        if self.argv[0] in ("config", "dmp") and len(self.argv) > 1:
+            return f"{self.argv[0]} {self.argv[1]}"
+        return self.argv[0]
+
+
+def C(id: str, argv: str | list[str], *keywords: str, absent: tuple[str, ...] = (), copy: tuple = (), bug: str | None = None) -> Case:  # noqa: A002, N802
+    args = tuple(argv.split()) if isinstance(argv, str) else tuple(argv)
+    return Case(id, args, tuple(keywords), absent, tuple(copy), bug)
+
+
+# Valid invocations that start real work: a bad --config or an unknown option on them
+# must be rejected before that work. (command, argv, outputs that must not appear)
+WORKING: dict[str, tuple[str, tuple[str, ...]]] = {
+    "config show": ("config show", ()),
+    "probe": ("probe --seconds 0.5", ()),
+    "demo": ("demo --out {work}/demo.csv", ("{work}/demo.csv",)),
+    "dmp fit": ("dmp fit {demo_csv} --out {work}/skill.json", ("{work}/skill.json",)),
+    "dmp rollout": ("dmp rollout {skill} --goal 0 0 -0.008 --csv {work}/r.csv", ("{work}/r.csv",)),
+    "collect": ("collect --out {work}/c.h5 --trials 1 --workers 0 --no-progress", ("{work}/c.h5",)),
+    "train": ("train {dataset} --out {work}/model", ("{work}/model",)),
+    "model-report": ("model-report {dataset} --out {work}/report --json {work}/report.json", ("{work}/report.json",)),
+    "evaluate": ("evaluate --skill {skill} --controller lfd --trials 1 --workers 1 --json {work}/e.json", ("{work}/e.json",)),
+    "reproduce": ("reproduce --out {work}/repro --quick --workers 1", ("{work}/repro",)),
+}
+
+_AFTER_WORK = "the command runs first, then mkdir() of the output's parent raises an uncaught {exc} (traceback, exit 1)"
+
+CASES: list[Case] = [
+    # ---------------------------------------------------------------- top level
+    C("top-unknown-option", "--bogus", "--bogus"),
+    C("top-unknown-command", "fly", "fly"),
+    # ---------------------------------------------------------------- config show and --config files
+    C("config-missing-file", "config show --config {missing}/c.toml", "not found", "c.toml"),
+    C("config-malformed-toml", "config show --config {malformed_toml}", "malformed TOML", "malformed.toml"),
+    C("config-unknown-key", "config show --config {unknown_toml}", "bogus_key", "unknown key"),
+    C("config-unknown-nested-key", "config show --config {unknown_nested_toml}", "accommodation.gama", "unknown key"),
+    C("config-gamma-above-range", "config show --config {gamma_toml}", "accommodation.gamma", "less than 1"),
+    C("config-gamma-zero", "config show --config {gamma0_toml}", "accommodation.gamma", "greater than 0"),
+    C("config-gamma-not-number", "config show --config {gamma_str_toml}", "accommodation.gamma", "number"),
+    C("config-peg-not-smaller-than-hole", "config show --config {peg_toml}", "peg_diameter_m", "hole_diameter_m"),
+    C("config-negative-stiffness", "config show --config {stiffness_toml}", "robot.stiffness_n_per_mm", "greater than 0"),
+    C("config-binary-file", "config show --config {binary_toml}", "cannot read config", "binary.toml"),
+    C("config-is-a-directory", "config show --config {dir}", "cannot read config"),
+    # ---------------------------------------------------------------- probe
+    C("probe-dx-not-number", "probe --dx abc", "--dx"),
+    C("probe-dx-nan", "probe --dx nan", "--dx", "finite"),
+    C("probe-dx-out-of-range", "probe --dx 100", "--dx", "50 mm"),
+    C("probe-seconds-negative", "probe --seconds -1", "--seconds"),
+    C("probe-seconds-zero", "probe --seconds 0", "--seconds"),
+    C("probe-seconds-not-number", "probe --seconds abc", "--seconds"),
+    C("probe-controller-unknown", "probe --controller pid", "--controller", "gac"),
+    C(
+        "probe-json-under-a-file", "probe --seconds 0.2 --json {a_file}/p.json", "a_file",
+        bug="probe_cmd.py: " + _AFTER_WORK.format(exc="FileExistsError"),
+    ),
+    C(
+        "probe-plot-under-a-file", "probe --seconds 0.2 --plot {a_file}/p.png", "a_file",
+        bug="probe_cmd.py/figures.plot_wrench_traces: " + _AFTER_WORK.format(exc="FileExistsError"),
+    ),
+    # ---------------------------------------------------------------- demo
+    C("demo-missing-out", "demo", "--out"),
+    C("demo-out-folder-missing", "demo --out {missing}/d.csv", "does not exist", absent=("{missing}/d.csv",)),
+    C("demo-out-is-a-directory", "demo --out {work}", "directory"),
+    C("demo-seed-negative", "demo --out {work}/d.csv --seed -1", "--seed", absent=("{work}/d.csv",)),
+    C("demo-seed-not-number", "demo --out {work}/d.csv --seed abc", "--seed", absent=("{work}/d.csv",)),
+    C("demo-plot-folder-missing", "demo --out {work}/d.csv --plot {missing}/p.png", "does not exist", absent=("{work}/d.csv",)),
+    # ---------------------------------------------------------------- dmp fit
+    C("dmp-fit-no-demos", "dmp fit --out {work}/s.json", "demos"),
+    C("dmp-fit-missing-out", "dmp fit {demo_csv}", "--out"),
+    C("dmp-fit-missing-file", "dmp fit {missing}/d.csv --out {work}/s.json", "not found", "d.csv", absent=("{work}/s.json",)),
+    C("dmp-fit-garbage-csv", "dmp fit {garbage_csv} --out {work}/s.json", "garbage.csv", absent=("{work}/s.json",)),
+    C("dmp-fit-nan-in-csv", "dmp fit {nan_csv} --out {work}/s.json", "nan.csv", "finite", absent=("{work}/s.json",)),
+    C("dmp-fit-one-row-csv", "dmp fit {one_row_csv} --out {work}/s.json", "one_row.csv", absent=("{work}/s.json",)),
+    C("dmp-fit-missing-column", "dmp fit {no_z_csv} --out {work}/s.json", "no_z.csv", absent=("{work}/s.json",)),
+    C("dmp-fit-h5-given-as-csv", "dmp fit {garbage_h5} --out {work}/s.json", "garbage.h5", absent=("{work}/s.json",)),
+    C("dmp-fit-demo-is-a-directory", "dmp fit {dir} --out {work}/s.json", "directory", absent=("{work}/s.json",)),
+    C("dmp-fit-n-basis-out-of-range", "dmp fit {demo_csv} --out {work}/s.json --n-basis 0", "--n-basis", absent=("{work}/s.json",)),
+    C("dmp-fit-n-basis-not-number", "dmp fit {demo_csv} --out {work}/s.json --n-basis abc", "--n-basis", absent=("{work}/s.json",)),
+    C("dmp-fit-out-folder-missing", "dmp fit {demo_csv} --out {missing}/s.json", "does not exist"),
+    # ---------------------------------------------------------------- dmp rollout
+    C("dmp-rollout-missing-skill", "dmp rollout {missing}/s.json --goal 0 0 0 --csv {work}/r.csv", "not found", absent=("{work}/r.csv",)),
+    C("dmp-rollout-garbage-json", "dmp rollout {garbage_json} --goal 0 0 0 --csv {work}/r.csv", "garbage.json", absent=("{work}/r.csv",)),
+    C("dmp-rollout-foreign-json", "dmp rollout {empty_json} --goal 0 0 0 --csv {work}/r.csv", "empty.json", "format", absent=("{work}/r.csv",)),
+    C("dmp-rollout-wrong-version", "dmp rollout {skill_v99} --goal 0 0 0 --csv {work}/r.csv", "version", absent=("{work}/r.csv",)),
+    C("dmp-rollout-missing-goal", "dmp rollout {skill} --csv {work}/r.csv", "--goal"),
+    C("dmp-rollout-goal-two-numbers", "dmp rollout {skill} --csv {work}/r.csv --goal 0 0", "--goal", absent=("{work}/r.csv",)),
+    C("dmp-rollout-goal-not-number", "dmp rollout {skill} --goal a b c --csv {work}/r.csv", "--goal", absent=("{work}/r.csv",)),
+    C("dmp-rollout-goal-nan", "dmp rollout {skill} --goal nan 0 0 --csv {work}/r.csv", "goal", "finite", absent=("{work}/r.csv",)),
+    C(
+        "dmp-rollout-goal-absurd", "dmp rollout {skill} --goal 1e300 0 0 --csv {work}/r.csv", "goal", absent=("{work}/r.csv",),
+        bug="dmp_cmd.py/CartesianDMP.rollout: no range check on --goal/--start: 1e300 m is accepted, "
+        "a RuntimeWarning (overflow) goes to stderr, it prints 'ends inf mm from the goal' and exits 0",
+    ),
+    C("dmp-rollout-tau-negative", "dmp rollout {skill} --goal 0 0 0 --csv {work}/r.csv --tau -1", "--tau", absent=("{work}/r.csv",)),
+    C("dmp-rollout-tau-not-number", "dmp rollout {skill} --goal 0 0 0 --csv {work}/r.csv --tau abc", "--tau", absent=("{work}/r.csv",)),
+    C(
+        "dmp-rollout-tau-absurd", "dmp rollout {skill} --goal 0 0 0 --csv {work}/r.csv --tau 1e9", "--tau", absent=("{work}/r.csv",),
+        bug="dmp_cmd.py/CartesianDMP.rollout: no upper bound on --tau: 1e9 s tries to allocate 2 TiB "
+        "(numpy _ArrayMemoryError traceback, exit 1); a smaller huge tau would run out of memory slowly",
+    ),
+    C("dmp-rollout-csv-folder-missing", "dmp rollout {skill} --goal 0 0 0 --csv {missing}/r.csv", "does not exist"),
+    # ---------------------------------------------------------------- collect
+    C("collect-missing-out", "collect --trials 1", "--out"),
+    C("collect-trials-negative", "collect --out {work}/c.h5 --trials -5", "--trials", absent=("{work}/c.h5",)),
+    C("collect-trials-zero", "collect --out {work}/c.h5 --trials 0", "--trials", absent=("{work}/c.h5",)),
+    C("collect-trials-not-number", "collect --out {work}/c.h5 --trials abc", "--trials", absent=("{work}/c.h5",)),
+    C("collect-workers-negative", "collect --out {work}/c.h5 --trials 1 --workers -1", "--workers", absent=("{work}/c.h5",)),
+    C("collect-seed-negative", "collect --out {work}/c.h5 --trials 1 --seed -1", "--seed", absent=("{work}/c.h5",)),
+    C("collect-seed-too-large", "collect --out {work}/c.h5 --trials 1 --workers 0 --seed 18446744073709551616", "seed", absent=("{work}/c.h5",)),
+    C("collect-region-unknown", "collect --out {work}/c.h5 --trials 1 --region circle", "--region", absent=("{work}/c.h5",)),
+    C(
+        "collect-out-garbage-h5", "collect --out {work}/garbage.h5 --trials 1 --workers 0 --no-progress", "garbage.h5", "HDF5",
+        copy=(("garbage_h5", "garbage.h5"),),
+    ),
+    C(
+        "collect-out-foreign-h5", "collect --out {work}/foreign.h5 --trials 1 --workers 0 --no-progress", "foreign.h5", "not an insertkit dataset",
+        copy=(("foreign_h5", "foreign.h5"),),
+    ),
+    C("collect-out-folder-missing", "collect --out {missing}/c.h5 --trials 1 --workers 0", "does not exist"),
+    C("collect-out-is-a-directory", "collect --out {work} --trials 1 --workers 0", "directory"),
+    C("collect-config-trials-zero", "collect --out {work}/c.h5 --workers 0 --config {trials0_toml}", "exploration.trials", absent=("{work}/c.h5",)),
+    # ---------------------------------------------------------------- train (issue 4; skipped until registered)
+    C("train-missing-dataset", "train {missing}/d.h5 --out {work}/model", "d.h5", absent=("{work}/model",)),
+    C("train-garbage-h5", "train {garbage_h5} --out {work}/model", "garbage.h5", absent=("{work}/model",)),
+    C("train-foreign-h5", "train {foreign_h5} --out {work}/model", "foreign.h5", absent=("{work}/model",)),
+    C("train-csv-as-dataset", "train {demo_csv} --out {work}/model", "demo.csv", absent=("{work}/model",)),
+    C("train-missing-out", "train {garbage_h5}", "--out"),
+    # ---------------------------------------------------------------- model-report (issue 4; skipped until registered)
+    C("model-report-missing-dataset", "model-report {missing}/d.h5 --out {work}/rep --json {work}/rep.json", "d.h5", absent=("{work}/rep.json",)),
+    C("model-report-garbage-h5", "model-report {garbage_h5} --out {work}/rep --json {work}/rep.json", "garbage.h5", absent=("{work}/rep.json",)),
+    C("model-report-foreign-h5", "model-report {foreign_h5} --out {work}/rep --json {work}/rep.json", "foreign.h5", absent=("{work}/rep.json",)),
+    # ---------------------------------------------------------------- evaluate
+    C("evaluate-missing-skill-option", "evaluate --controller lfd", "--skill"),
+    C("evaluate-skill-not-found", "evaluate --skill {missing}/s.json --controller lfd", "not found", "s.json"),
+    C("evaluate-skill-garbage-json", "evaluate --skill {garbage_json} --controller lfd --trials 1 --workers 1", "garbage.json"),
+    C("evaluate-skill-wrong-version", "evaluate --skill {skill_v99} --controller lfd --trials 1 --workers 1", "version"),
+    C("evaluate-lfd-sl-without-model", "evaluate --skill {skill} --controller lfd+sl --trials 1 --workers 1", "--model"),
+    C("evaluate-model-not-found", "evaluate --skill {skill} --model {missing}/model --trials 1 --workers 1", "model", "not found"),
+    C("evaluate-model-garbage-json", "evaluate --skill {skill} --model {model_garbage} --trials 1 --workers 1", "model.json"),
+    C("evaluate-model-edited-json", "evaluate --skill {skill} --model {model_edited} --trials 1 --workers 1", "model.json", "modified"),
+    C("evaluate-model-edited-npz", "evaluate --skill {skill} --model {model_npz_edited} --trials 1 --workers 1", "arrays.npz"),
+    C("evaluate-model-is-a-file", "evaluate --skill {skill} --model {a_file} --trials 1 --workers 1", "model", "a_file"),
+    C("evaluate-trials-negative", "evaluate --skill {skill} --controller lfd --trials -1", "--trials"),
+    C("evaluate-trials-zero", "evaluate --skill {skill} --controller lfd --trials 0", "--trials"),
+    C("evaluate-trials-not-number", "evaluate --skill {skill} --controller lfd --trials abc", "--trials"),
+    C("evaluate-workers-negative", "evaluate --skill {skill} --controller lfd --trials 1 --workers -1", "--workers"),
+    C(
+        # the skill file is missing too: a correct check names --workers first
+        "evaluate-workers-zero", "evaluate --skill {missing}/s.json --controller lfd --trials 1 --workers 0", "--workers",
+        bug="evaluate_cmd.py: `w = workers or os.cpu_count()` turns --workers 0 into the CPU count, "
+        "so 0 is accepted (here the error names the missing skill file instead)",
+    ),
+    C("evaluate-workers-not-number", "evaluate --skill {skill} --controller lfd --workers two", "--workers"),
+    C("evaluate-protocol-unknown", "evaluate --skill {skill} --controller lfd --protocol random", "--protocol"),
+    C("evaluate-controller-unknown", "evaluate --skill {skill} --controller pid", "--controller"),
+    C(
+        "evaluate-seed-negative", "evaluate --skill {skill} --controller lfd --trials 1 --workers 1 --seed -1 --json {work}/e.json",
+        "--seed", absent=("{work}/e.json",),
+        bug="evaluate_cmd.py: --seed has no min=0; -1 reaches SeedSequence in the trial "
+        "(ValueError: expected non-negative integer, traceback, exit 1)",
+    ),
+    C(
+        "evaluate-json-under-a-file", "evaluate --skill {skill} --controller lfd --trials 1 --workers 1 --json {a_file}/e.json", "a_file",
+        bug="evaluate_cmd.py: " + _AFTER_WORK.format(exc="FileExistsError"),
+    ),
+    # ---------------------------------------------------------------- reproduce
+    C("reproduce-missing-out", "reproduce --quick", "--out"),
+    C("reproduce-out-is-a-file", "reproduce --out {a_file} --quick --workers 1", "--out", "a_file"),
+    C(
+        "reproduce-out-under-a-file", "reproduce --out {a_file}/sub --quick --workers 1", "a_file",
+        bug="reproduce_cmd.py/report.reproduce: only `out.exists() and not out.is_dir()` is checked; "
+        "mkdir() of a folder under a regular file raises an uncaught NotADirectoryError (traceback, exit 1)",
+    ),
+    C("reproduce-workers-negative", "reproduce --out {work}/r --quick --workers -1", "--workers", absent=("{work}/r",)),
+    C("reproduce-workers-not-number", "reproduce --out {work}/r --quick --workers abc", "--workers", absent=("{work}/r",)),
+    C(
+        # --out is a file too: a correct check names --workers first, and nothing starts either way
+        "reproduce-workers-zero", "reproduce --out {a_file} --quick --workers 0", "--workers",
+        bug="reproduce_cmd.py: `w = workers or os.cpu_count()` turns --workers 0 into the CPU count, "
+        "so 0 is accepted (here the error names --out instead)",
+    ),
+    C("reproduce-seed-not-number", "reproduce --out {work}/r --quick --seed abc", "--seed", absent=("{work}/r",)),
+    C(
+        "reproduce-seed-negative", "reproduce --out {work}/r --quick --workers 1 --seed -1", "--seed",
+        bug="reproduce_cmd.py: --seed has no min=0; -1 creates --out, then fails in MujocoRobot "
+        "(numpy ValueError: expected non-negative integer, traceback, exit 1)",
+    ),
+    C(
+        "reproduce-garbage-demo-in-out", "reproduce --out {work} --quick --workers 1", "demo.csv",
+        copy=(("garbage_csv", "demo.csv"),),
+    ),
+]
+
+# Every command: an unknown option, a malformed --config and an unknown key in it.
+for _cmd, (_argv, _outs) in WORKING.items():
+    _slug = _cmd.replace(" ", "-")
+    CASES.append(C(f"{_slug}-unknown-option", f"{_argv} --bogus", "--bogus", absent=_outs))
+    CASES.append(C(f"{_slug}-config-malformed", f"{_argv} --config {{malformed_toml}}", "malformed TOML", absent=_outs))
+    CASES.append(C(f"{_slug}-config-unknown-key", f"{_argv} --config {{unknown_toml}}", "bogus_key", "unknown key", absent=_outs))
+# gamma outside (0, 1) on the commands that would run the controller
+for _cmd in ("probe", "collect", "evaluate", "reproduce"):
+    _argv, _outs = WORKING[_cmd]
+    CASES.append(C(f"{_cmd}-config-gamma-out-of-range", f"{_argv} --config {{gamma_toml}}", "accommodation.gamma", absent=_outs))
+
+assert len({c.id for c in CASES}) == len(CASES), "duplicate case ids"
+
+
+# --------------------------------------------------------------------------- inputs
+
+
+def _write(path: Path, data: bytes | str) -> Path:
+    path.write_bytes(data if isinstance(data, bytes) else data.encode())
+    return path
+
+
+def _make_skill_and_demo(root: Path) -> tuple[Path, Path]:
+    """A valid demonstration CSV and skill file from the teacher's plan (no simulation)."""
+    from insertkit.config import Config
+    from insertkit.control.dmp import CartesianDMP
+    from insertkit.learning.demonstration import Demonstration, teacher_plan
+
+    cfg = Config()
+    dt = cfg.robot.control_period_s
+    start = np.asarray(cfg.demo.start_position_m, dtype=float)
+    pos = np.vstack([start, teacher_plan(cfg, start, seed=0, dt=dt)])
+    demo = Demonstration(t=np.arange(len(pos)) * dt, positions=pos, source="test")
+    demo_csv = root / "demo.csv"
+    demo.to_csv(demo_csv)
+    skill = root / "skill.json"
+    CartesianDMP.from_config(cfg.dmp).fit(demo).save(skill)
+    return demo_csv, skill
+
+
+def _make_models(root: Path) -> dict[str, Path]:
+    """A valid model directory (synthetic data) and three corrupted copies of it."""
+    from insertkit.config import ModelConfig
+    from insertkit.learning.models import MisalignmentModel
+
+    rng = np.random.default_rng(0)
+    d = rng.uniform(-0.01, 0.01, (24, 2))
+    # a plausible rim-contact wrench: Fz ~ 9 N, moments ~ Fz * offset, plus noise
+    wrench = np.column_stack([
+        0.3 * d[:, 0] / 0.01, 0.3 * d[:, 1] / 0.01, 9.0 + 0.1 * rng.standard_normal(24),
+        9.0 * d[:, 1], -9.0 * d[:, 0], 0.001 * rng.standard_normal(24),
+    ]) + 0.01 * rng.standard_normal((24, 6))
+    good = root / "model"
+    cfg = ModelConfig(n_restarts_optimizer=0, hyperopt_points=24)
+    MisalignmentModel(cfg, random_state=0).fit(wrench, d).save(good)
+    out = {"model": good}
+    edited = root / "model_edited"
+    shutil.copytree(good, edited)
+    text = (edited / "model.json").read_text()
+    (edited / "model.json").write_text(text.replace('"n_train": 24', '"n_train": 23', 1))
+    assert (edited / "model.json").read_text() != text
+    out["model_edited"] = edited
+    npz = root / "model_npz_edited"
+    shutil.copytree(good, npz)
+    raw = bytearray((npz / "arrays.npz").read_bytes())
+    raw[len(raw) // 2] ^= 0xFF
+    (npz / "arrays.npz").write_bytes(bytes(raw))
+    out["model_npz_edited"] = npz
+    garbage = root / "model_garbage"
+    shutil.copytree(good, garbage)
+    _write(garbage / "model.json", b"\xff\x00{garbage")
+    out["model_garbage"] = garbage
+    return out
+
+
+@pytest.fixture(scope="module")
+def registered() -> set[str]:
+    """Command names that ``insertkit --help`` lists (groups and plain commands)."""
+    env = dict(os.environ, COLUMNS="200", NO_COLOR="1", TERM="dumb")
+    r = subprocess.run([sys.executable, "-m", "insertkit", "--help"], capture_output=True, text=True, env=env, timeout=TIMEOUT_S)
+    assert r.returncode == 0, r.stderr
+    names = set(re.findall(r"^\W*([a-z][a-z-]+)\s{2,}", r.stdout, flags=re.M))
+    assert {"probe", "collect", "evaluate"} <= names, f"could not parse `insertkit --help`:\n{r.stdout}"
+    return names
+
+
+#: commands of issue 4 that may not be registered yet: their cases skip until they are
+PENDING = frozenset({"train", "model-report"})
+
+
+def _needed(case: Case, registered: set[str]) -> bool:
+    top = case.command.split(" ")[0]
+    return top not in PENDING or top in registered
+
+
+@pytest.fixture(scope="module")
+def inputs(tmp_path_factory: pytest.TempPathFactory, registered: set[str]) -> dict[str, str]:
+    """Every input file the cases refer to, by name."""
+    root = tmp_path_factory.mktemp("bad_input")
+    f: dict[str, Path] = {"dir": root / "a_dir", "missing": root / "no_such_folder"}
+    f["dir"].mkdir()
+    f["a_file"] = _write(root / "a_file", "just a file\n")
+    f["garbage_h5"] = _write(root / "garbage.h5", b"\x89HDF\r\n\x1a\n" + bytes(range(256)) * 4)
+    f["garbage_json"] = _write(root / "garbage.json", b"\xff\xfe\x00{{{ not json")
+    f["garbage_csv"] = _write(root / "garbage.csv", b"\x00\x01\x02,,\xff\n\x80garbage")
+    f["empty_json"] = _write(root / "empty.json", "{}\n")
+    f["nan_csv"] = _write(root / "nan.csv", "t,x,y,z\n0,0,0,0.1\n0.1,nan,0,0.09\n0.2,0,0,0.08\n0.3,0,0,0.07\n")
+    f["one_row_csv"] = _write(root / "one_row.csv", "t,x,y,z\n0,0,0,0.1\n")
+    f["no_z_csv"] = _write(root / "no_z.csv", "t,x,y\n0,0,0\n0.1,0,0\n0.2,0,0\n0.3,0,0\n")
+    import h5py
+
+    with h5py.File(root / "foreign.h5", "w") as h:
+        h["x"] = np.arange(3.0)
+        h.attrs["made_by"] = "someone else"
+    f["foreign_h5"] = root / "foreign.h5"
+    f["malformed_toml"] = _write(root / "malformed.toml", "seed = [[[\n")
+    f["unknown_toml"] = _write(root / "unknown.toml", "bogus_key = 1\n")
+    f["unknown_nested_toml"] = _write(root / "unknown_nested.toml", "[accommodation]\ngama = 0.5\n")
+    f["gamma_toml"] = _write(root / "gamma.toml", "[accommodation]\ngamma = 1.5\n")
+    f["gamma0_toml"] = _write(root / "gamma0.toml", "[accommodation]\ngamma = 0.0\n")
+    f["gamma_str_toml"] = _write(root / "gamma_str.toml", '[accommodation]\ngamma = "abc"\n')
+    f["peg_toml"] = _write(root / "peg.toml", "[geometry]\npeg_diameter_m = 0.022\n")
+    f["stiffness_toml"] = _write(root / "stiffness.toml", "[robot]\nstiffness_n_per_mm = [-1.0, 10.0, 2.0]\n")
+    f["trials0_toml"] = _write(root / "trials0.toml", "[exploration]\ntrials = 0\n")
+    f["binary_toml"] = _write(root / "binary.toml", bytes(range(128, 256)))
+    f["demo_csv"], f["skill"] = _make_skill_and_demo(root)
+    data = json.loads(f["skill"].read_text())
+    data["version"] = 99
+    f["skill_v99"] = _write(root / "skill_v99.json", json.dumps(data))
+    try:
+        f.update(_make_models(root))
+    except ImportError:  # the model module has not landed: those cases skip
+        pass
+    if {"train", "model-report"} & registered:
+        # a small real dataset, so that only the bad argument is wrong
+        from insertkit.config import Config
+        from insertkit.learning.collection import collect
+
+        collect(Config(), out=root / "dataset.h5", trials=12, workers=min(2, os.cpu_count() or 1), seed=0, progress=False)
+        f["dataset"] = root / "dataset.h5"
+    return {k: str(v) for k, v in f.items()}
+
+
+# --------------------------------------------------------------------------- running
+
+
+@dataclass
+class Outcome:
+    returncode: int | None
+    stdout: str
+    stderr: str
+    argv: list[str]
+    missing_outputs: list[str] = field(default_factory=list)  # absent paths that exist
+
+
+def _run(case: Case, inputs: dict[str, str], work_root: Path) -> Outcome:
+    work = work_root / case.id
+    work.mkdir(parents=True)
+    names = dict(inputs, work=str(work))
+    for src, dst in case.copy:
+        shutil.copy(inputs[src], work / dst)
+    argv = [a.format(**names) for a in case.argv]
+    env = dict(os.environ, COLUMNS="200", NO_COLOR="1", TERM="dumb", MPLBACKEND="Agg")
+    try:
+        r = subprocess.run(
+            [sys.executable, "-m", "insertkit", *argv], capture_output=True, text=True, env=env,
+            timeout=TIMEOUT_S, cwd=work, stdin=subprocess.DEVNULL,
+        )
+        out = Outcome(r.returncode, r.stdout, r.stderr, argv)
+    except subprocess.TimeoutExpired as exc:
+        out = Outcome(None, str(exc.stdout or ""), f"TIMEOUT after {TIMEOUT_S} s: the command started working", argv)
+    out.missing_outputs = [p.format(**names) for p in case.absent if Path(p.format(**names)).exists()]
+    return out
+
+
+@pytest.fixture(scope="module")
+def outcomes(request: pytest.FixtureRequest, inputs: dict[str, str], registered: set[str], tmp_path_factory: pytest.TempPathFactory) -> dict[str, Outcome]:
+    """Run every selected, runnable case at once (one process per core); results by case id."""
+    selected = {
+        item.callspec.params["case"].id
+        for item in request.session.items
+        if getattr(item, "callspec", None) is not None and isinstance(item.callspec.params.get("case"), Case)
+    }
+    todo = [
+        c for c in CASES
+        if c.id in selected and _needed(c, registered) and all(
+            m.group(1) in inputs for a in c.argv for m in re.finditer(r"\{(\w+)\}", a) if m.group(1) != "work"
+        )
+    ]
+    work_root = tmp_path_factory.mktemp("bad_input_runs")
+    with ThreadPoolExecutor(max_workers=max(1, os.cpu_count() or 1)) as pool:
+        results = list(pool.map(lambda c: _run(c, inputs, work_root), todo))
+    return {c.id: r for c, r in zip(todo, results)}
+
+
+def _param(case: Case):  # noqa: ANN202
+    marks = [pytest.mark.xfail(strict=True, reason=case.bug)] if case.bug else []
+    return pytest.param(case, id=case.id, marks=marks)
+
+
+@pytest.mark.parametrize("case", [_param(c) for c in CASES])
+def test_bad_input_exits_2_with_one_clear_line(case: Case, outcomes: dict[str, Outcome], registered: set[str], inputs: dict[str, str]) -> None:
+    if not _needed(case, registered):
+        pytest.skip(f"`insertkit {case.command}` is not registered yet (not in `insertkit --help`)")
+    if case.id not in outcomes:
+        pytest.skip("an input this case needs could not be made here (insertkit.learning.models missing?)")
+    r = outcomes[case.id]
+    shown = f"$ insertkit {' '.join(r.argv)}\nexit {r.returncode}\n--- stdout:\n{r.stdout}\n--- stderr:\n{r.stderr}"
+    assert "Traceback" not in r.stderr and "Traceback" not in r.stdout, shown
+    assert r.returncode == 2, shown
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and ONE_LINE.match(lines[0]), "expected exactly one 'insertkit: error: ...' line on stderr\n" + shown
+    missing = [k for k in case.keywords if k.lower() not in lines[0].lower()]
+    assert not missing, f"the error line does not name {missing}\n" + shown
+    assert r.stdout.strip() == "", "bad input must be rejected before any work (something was printed)\n" + shown
+    assert not r.missing_outputs, f"outputs were written despite the bad input: {r.missing_outputs}\n" + shown
+
+
+def test_every_listed_command_has_bad_input_cases(registered: set[str]) -> None:
+    """A command added to `insertkit --help` without cases here fails this test."""
+    covered = {c.command.split(" ")[0] for c in CASES if c.command}
+    assert registered - {"help"} <= covered, f"no bad-input cases for: {sorted(registered - covered)}"
