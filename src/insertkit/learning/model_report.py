@@ -471,13 +471,18 @@ def _plot_learning_curve(report: dict[str, Any], path: Path) -> None:
         ax.errorbar(n, m, yerr=s, marker=marker, capsize=3, label=f"sign of d{a}")
     ax.axhline(0.97, color="k", ls=":", lw=0.8, label="target 0.97")
     ax.set_xscale("log")
-    ax.set_xticks(n, [str(int(v)) for v in n])
+    shown = [n[0]] + [v for prev, v in zip(n[:-1], n[1:]) if v > 1.25 * prev]  # no overlapping labels
+    ax.set_xticks(shown, [str(int(v)) for v in shown])
     ax.minorticks_off()
     ax.set_xlabel("training trials")
     ax.set_ylabel("held-out direction accuracy")
     ax.grid(alpha=0.3, which="both")
     ax.legend()
-    ax.set_title(f"Direction accuracy against training set size ({lc['repeats']} seeded repeats)", fontsize=10)
+    ax.set_title(
+        f"Direction accuracy against training set size ({lc['repeats']} seeded repeats; "
+        f"whole training split: {int(n[-1])})",
+        fontsize=10,
+    )
     fig.tight_layout()
     fig.savefig(path, dpi=110)
 

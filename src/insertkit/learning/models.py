@@ -407,14 +407,16 @@ class MisalignmentModel:
                     n_restarts_optimizer=cfg.n_restarts_optimizer,
                     random_state=int(seeds[0]),
                 ).fit(z[hyper_idx], y_std[hyper_idx, j])
-                gpc = GaussianProcessClassifier(
-                    _initial_kernel(cfg),
-                    n_restarts_optimizer=cfg.n_restarts_optimizer,
-                    random_state=int(seeds[1]),
-                ).fit(z[hyper_idx], labels[hyper_idx, j])
-            notes += [f"d{axis}: {w.message}" for w in caught if issubclass(w.category, ConvergenceWarning)]
+                gpc_kernel = _fit_classifier_kernel(
+                    z[hyper_idx], labels[hyper_idx, j], cfg, np.random.default_rng(seeds[1])
+                )
+            for w in caught:
+                if issubclass(w.category, ConvergenceWarning):
+                    notes.append(f"d{axis}: {w.message}")
+                else:  # not ours to swallow
+                    warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
             kernels[f"regressor_{axis}"] = gpr.kernel_
-            kernels[f"classifier_{axis}"] = gpc.base_estimator_.kernel_
+            kernels[f"classifier_{axis}"] = gpc_kernel
         self._set_fitted(x, y, scaler, target_mean, target_scale, kernels)
         for axis, clf in zip(AXES, self.classifiers_):
             residual = _laplace_mode_residual(clf)
@@ -742,6 +744,27 @@ def _hyperopt_subsample(labels: NDArray[np.int64], size: int, rng: np.random.Gen
                 candidates = np.flatnonzero(labels[:, j] == cls_)
                 idx[rng.integers(len(idx))] = rng.choice(candidates)
     return np.sort(np.unique(idx))
+
+
+def _fit_classifier_kernel(
+    z: NDArray[np.float64], labels: NDArray[np.int64], cfg: ModelConfig, rng: np.random.Generator
+) -> Kernel:
+    """Hyperparameters of a binary Laplace GPC: the best log marginal likelihood over the
+    config's initial kernel and ``n_restarts_optimizer`` starts drawn log-uniformly in the bounds.
+
+    The restarts are drawn here because scikit-learn 1.9's GaussianProcessClassifier draws
+    them as exp(uniform(log bounds)) and uses that as log-parameters, so they land on the
+    bounds instead of inside them.
+    """
+    start = _initial_kernel(cfg)
+    best: GaussianProcessClassifier | None = None
+    for k in range(1 + cfg.n_restarts_optimizer):
+        kernel = start if k == 0 else start.clone_with_theta(rng.uniform(start.bounds[:, 0], start.bounds[:, 1]))
+        gpc = GaussianProcessClassifier(kernel).fit(z, labels)
+        if best is None or gpc.log_marginal_likelihood_value_ > best.log_marginal_likelihood_value_:
+            best = gpc
+    assert best is not None
+    return best.base_estimator_.kernel_
 
 
 def _laplace_mode_residual(clf: GaussianProcessClassifier) -> float:
