@@ -45,3 +45,39 @@ def user_errors(func: F) -> F:
 def get_config(path: Path | None) -> Config:
     """Load the config named by ``--config`` (defaults when None)."""
     return load_config(path)
+
+
+def check_writable(path: Path | None, option: str, *, folder: bool = False) -> None:
+    """Fail before any work if ``path`` (a file, or a folder with ``folder``) cannot be created.
+
+    The first existing ancestor must be a folder (parents are created later), and a file
+    output must not be an existing folder. Raises ConfigError naming ``option``.
+    """
+    from insertkit.errors import ConfigError
+
+    if path is None:
+        return
+    if path.exists():
+        if folder and not path.is_dir():
+            raise ConfigError(f"{option}: {path} is a file, not a folder")
+        if not folder and path.is_dir():
+            raise ConfigError(f"{option}: {path} is a folder, not a file")
+        return
+    for parent in path.parents:
+        if parent.exists():
+            if not parent.is_dir():
+                raise ConfigError(f"{option}: cannot create {path}: {parent} is not a folder")
+            return
+
+
+def resolve_workers(workers: int | None) -> int:
+    """``--workers``: None means all cores; anything below 1 is an error."""
+    import os
+
+    from insertkit.errors import ConfigError
+
+    if workers is None:
+        return os.cpu_count() or 1
+    if workers < 1:
+        raise ConfigError(f"--workers must be >= 1 (got {workers})")
+    return workers

@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
-from insertkit.cli._app import ConfigOption, app, get_config, user_errors
+from insertkit.cli._app import ConfigOption, app, check_writable, get_config, resolve_workers, user_errors
 from insertkit.progress import trial_progress
 from insertkit.errors import ConfigError, ModelError
 
@@ -74,14 +73,15 @@ def evaluate(
     protocol: Annotated[str, typer.Option(help="error-added or moving-hole")] = "error-added",
     controller: Annotated[str, typer.Option(help="lfd (DMP alone) or lfd+sl (with the learned correction)")] = "lfd+sl",
     trials: Annotated[int, typer.Option(help="number of insertion trials")] = 50,
-    seed: Annotated[int | None, typer.Option(help="master seed (default: config seed)")] = None,
+    seed: Annotated[int | None, typer.Option(min=0, help="master seed (default: config seed)")] = None,
     workers: Annotated[int | None, typer.Option(help="worker processes (default: all cores)")] = None,
     json_path: Annotated[Path | None, typer.Option("--json", help="write the results here")] = None,
     config: ConfigOption = None,
 ) -> None:
     """Run an insertion protocol of the paper's Table II and report the success rate."""
+    w = resolve_workers(workers)
+    check_writable(json_path, "--json")
     cfg = get_config(config)
-    w = workers or os.cpu_count() or 1
     _check_inputs(model, skill, protocol, controller, trials, w)
     doc = evaluate_run(
         cfg, model=model, skill=skill, protocol=protocol, controller=controller,

@@ -9,7 +9,7 @@ from typing import Annotated, Literal
 import numpy as np
 import typer
 
-from insertkit.cli._app import ConfigOption, app, get_config, user_errors
+from insertkit.cli._app import ConfigOption, app, check_writable, get_config, user_errors
 from insertkit.config import Config
 from insertkit.control.descent import DescentResult, run_descent
 
@@ -83,6 +83,8 @@ def probe(
         raise ConfigError(f"--seconds must be in (0, 600] (got {seconds})")
     if not (np.isfinite(dx) and np.isfinite(dy)) or max(abs(dx), abs(dy)) > 50:
         raise ConfigError(f"--dx/--dy must be finite and within +-50 mm (got {dx}, {dy})")
+    check_writable(json_path, "--json")
+    check_writable(plot, "--plot")
     cfg = get_config(config)
     res = probe_once(cfg, dx_m=dx * 1e-3, dy_m=dy * 1e-3, controller=controller, seconds=seconds)  # type: ignore[arg-type]
     doc = result_json(res, cfg, controller=controller, dx_mm=dx, dy_mm=dy)
