@@ -2,13 +2,13 @@
 
     .venv/bin/python benchmarks/bench_models.py                 # synthetic crescent data, 1200 trials
     .venv/bin/python benchmarks/bench_models.py --data data.h5  # a real dataset (its contact trials)
-    .venv/bin/python benchmarks/bench_models.py --max-train 800 1200 --rounds 5 --json out.json
+    .venv/bin/python benchmarks/bench_models.py --max-train 600 1200 --rounds 5 --json out.json
 
 Synthetic data: tests/test_models.py's closed-form crescent model of a flat peg on a flat rim
 (R = 10 mm square, sensor noise 0.05 N / 0.5 mN*m, small lateral forces); trials that insert
 (|d| <= 1 mm) are dropped, as `insertkit train` does.
 
-For each ``--max-train`` value (ModelConfig.max_train_points; the default config uses 800):
+For each ``--max-train`` value (ModelConfig.max_train_points; the default config uses 600):
 fit time (s) on all contact trials with the default ModelConfig otherwise, then ``--rounds``
 rounds of ``--calls`` single-wrench ``predict`` calls on held-out wrenches, reporting the
 median over rounds of each round's p50 and p99 (ms) of the wall time and of this thread's
@@ -70,7 +70,7 @@ def main() -> None:
     ap.add_argument("--data", help="HDF5 dataset (default: synthetic crescent data)")
     ap.add_argument("--trials", type=int, default=1200, help="synthetic trials (default 1200)")
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--max-train", type=int, nargs="+", default=[800, 1200], help="ModelConfig.max_train_points values")
+    ap.add_argument("--max-train", type=int, nargs="+", default=[600, 1200], help="ModelConfig.max_train_points values")
     ap.add_argument("--rounds", type=int, default=5)
     ap.add_argument("--calls", type=int, default=2000, help="single-wrench predictions per round")
     ap.add_argument("--json", help="write the results here")

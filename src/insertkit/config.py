@@ -215,7 +215,7 @@ class ModelConfig(_Section):
     noise_level: PositiveFloat = 0.1
     n_restarts_optimizer: Annotated[int, Field(ge=0, le=20)] = 1
     max_train_points: Annotated[int, Field(ge=10)] = Field(
-        800, description="seeded subsample beyond this; one prediction costs O(n^2) (p99 <= 1 ms at 800)"
+        600, description="seeded subsample beyond this; one prediction costs O(n^2) (CPU p99 0.8 ms at 600)"
     )
     anisotropic: bool = Field(True, description="one RBF length scale per wrench component (ARD)")
     hyperopt_points: Annotated[int, Field(ge=10)] = Field(

@@ -20,7 +20,8 @@ wrench are used (:func:`contact_trials`).
 * Learning curve (beyond the paper): held-out direction accuracy against the number of
   training trials (50, 100, 200, 400, 800, 1200, capped at what the data holds), several
   seeded repeats; every fit optimises its own hyperparameters on its own subset (nothing
-  learned from the larger sets leaks in), with ``n_restarts_optimizer = 0`` for speed.
+  learned from the larger sets leaks in), with ``n_restarts_optimizer = 0`` for speed, and
+  holds its whole subset (``max_train_points`` lifted), so the curve measures the data.
 
 :func:`compute_model_report` returns all numbers as a JSON-ready dict;
 :func:`write_model_report` draws the PNGs (matplotlib's Agg canvas, no display) and
@@ -293,8 +294,10 @@ def compute_model_report(
                 continue
             r = np.random.default_rng([seed, 2, size, rep])
             sub = train_idx if size == n_train else r.choice(train_idx, size, replace=False)
+            # every point holds exactly `size` trials, even above model.max_train_points
+            size_cfg = lc_cfg.model_copy(update={"max_train_points": max(size, cfg.model.max_train_points)})
             try:
-                m = MisalignmentModel(lc_cfg, random_state=int(r.integers(2**31))).fit(w[sub], y[sub])
+                m = MisalignmentModel(size_cfg, random_state=int(r.integers(2**31))).fit(w[sub], y[sub])
             except DataError:  # e.g. a small subset with every dx on one side
                 skipped += 1
             else:
@@ -358,7 +361,8 @@ def compute_model_report(
             "n_test": n_test,
             "method": (
                 "seeded random subsets of the Table I training split, tested on its held-out trials; "
-                "each fit optimises its own hyperparameters (n_restarts_optimizer=0)"
+                "each fit optimises its own hyperparameters (n_restarts_optimizer=0) and holds all of its "
+                "subset (no max_train_points cap)"
             ),
         },
         "fig5": fig5,
