@@ -24,7 +24,7 @@ def test_collect_summary_and_resume(tmp_path: Path) -> None:
     out = tmp_path / "data.h5"
     res = run("--trials", "4", "--workers", "0", "--seed", "3", "--out", str(out), "--no-progress")
     assert res.exit_code == 0, res.output
-    assert f"dataset: {out} (4 of 4 trials)" in res.stdout
+    assert f"dataset: {out.resolve()} (4 of 4 trials)" in res.stdout
     assert "rested on the rim" in res.stdout and "median settle time" in res.stdout and "trials/min" in res.stdout
     data = read_steady(out)
     assert len(data) == 4 and data.seed == 3
@@ -64,6 +64,11 @@ def test_bad_input_exits_2_with_one_line(tmp_path: Path) -> None:
     assert res.exit_code == 2 and "config file not found" in res.stderr
     res = run("--out", str(tmp_path / "no" / "dir.h5"), "--trials", "1")
     assert res.exit_code == 2 and "does not exist" in res.stderr
+    dmp = tmp_path / "dmp.toml"
+    dmp.write_text('[exploration]\napproach = "dmp"\n')
+    res = run("--out", str(tmp_path / "dmp.h5"), "--trials", "1", "--config", str(dmp))
+    assert res.exit_code == 2 and "exploration.approach = 'dmp' is not implemented" in res.stderr
+    assert not (tmp_path / "dmp.h5").exists()
     res = run("--trials", "2", "--workers", "0", "--seed", "9", "--out", str(out), "--overwrite", "--no-progress")
     assert res.exit_code == 0 and read_steady(out).seed == 9
 

@@ -443,3 +443,13 @@ def test_reader_verifies_every_trial_after_a_kill(tmp_path: Path) -> None:
         read_steady(p)
     (journal_path(p) / "dirty").unlink()  # a clean close: the fast path trusts the table
     assert len(read_steady(p)) == 5
+
+
+def test_post_collection_sections_do_not_block_resume(tmp_path: Path) -> None:
+    p = tmp_path / "d.h5"
+    write(p, records(2), 4)
+    later = CFG.with_updates(model={"n_restarts_optimizer": 3}, insertion={"max_attempts": 5}, camera={"noise_m": 0.001})
+    with DatasetWriter(p, config=later, seed=SEED, planned_trials=4) as w:
+        assert w.completed_indices() == {0, 1}
+    with pytest.raises(DataError, match="sensor.noise_force_n"):
+        DatasetWriter(p, config=CFG.with_updates(sensor={"noise_force_n": 0.1}), seed=SEED, planned_trials=4)

@@ -34,7 +34,7 @@ def summary_lines(path: Path, *, wall_time_s: float, added: int) -> list[str]:
     settle = data.settle_time_s[np.isfinite(data.settle_time_s)]
     fault_txt = ", ".join(f"{k} {v}" for k, v in sorted(faults.items()))
     lines = [
-        f"dataset: {path} ({n} of {data.planned_trials} trials)",
+        f"dataset: {path.resolve()} ({n} of {data.planned_trials} trials)",
         f"inserted {inserted}, rested on the rim {rested}, timed out {timeout}, "
         f"faults {sum(faults.values())}" + (f" ({fault_txt})" if fault_txt else ""),
         "median settle time " + (f"{np.median(settle):.2f} s" if settle.size else "n/a (none settled)"),
@@ -92,6 +92,6 @@ def collect_command(
     if res.repair_note:
         typer.echo(res.repair_note)
     if res.added == 0:
-        typer.echo(f"{out} already holds all {res.planned_trials} trials; nothing to do")
+        typer.echo(f"{out.resolve()} already holds all {res.planned_trials} trials; nothing to do")
     for line in summary_lines(out, wall_time_s=res.wall_time_s, added=res.added):
         typer.echo(line)

@@ -10,10 +10,11 @@ comes from :func:`trial_seed`, a 64-bit seed drawn from
 ``numpy.random.SeedSequence(seed, spawn_key=(index,))``, recorded in the file; the number
 of workers and the order of completion change nothing but the order of rows on disk.
 
-Interruption: Ctrl-C stops submitting, terminates the workers, writes every finished
-trial and closes the file cleanly, then raises :class:`CollectionInterrupted` (a
-``KeyboardInterrupt``); a second Ctrl-C aborts at once (the journal then repairs the file
-on the next run). A SIGKILL of the parent leaves the file and its journal as described in
+Interruption: Ctrl-C stops submitting, drops the queued trials, lets the running ones
+finish (a trial takes about 0.1 s) and writes them, closes the file cleanly, then raises
+:class:`CollectionInterrupted` (a ``KeyboardInterrupt``); a second Ctrl-C terminates the
+workers and aborts at once (should the file be left mid-write, the journal repairs it on
+the next run). A SIGKILL of the parent leaves the file and its journal as described in
 :mod:`insertkit.learning.dataset`; its workers notice that their parent is gone and exit.
 Running the same call again resumes.
 
@@ -195,7 +196,7 @@ class _Progress:
         self._t0 = time.perf_counter()
         self._n0 = done
         if enabled:
-            from insertkit.cli._progress import trial_progress
+            from insertkit.progress import trial_progress
 
             self._bar = trial_progress()
             self._task = self._bar.add_task(label, total=total, completed=done, status="")
@@ -271,8 +272,9 @@ def collect(
     if isinstance(s, bool) or not isinstance(s, int) or not 0 <= s <= _SEED_MAX:
         raise ConfigError(f"seed must be an integer in [0, 2**64 - 1] (got {s!r})")
     if trial_fn is None:
-        from insertkit.learning.exploration import run_exploration_trial
+        from insertkit.learning.exploration import check_exploration_config, run_exploration_trial
 
+        check_exploration_config(config)  # fail before any worker starts
         trial_fn = run_exploration_trial
     _check_importable(trial_fn)
     # The stored config states the seed and count actually used.
@@ -330,8 +332,9 @@ def _run_pool(
     )
     in_flight: dict[Future[TrialRecord], int] = {}
     added = 0
+    error: BaseException | None = None
     try:
-        while (todo or in_flight) and not stop.requested:
+        while (todo or in_flight) and not stop.requested and error is None:
             while todo and len(in_flight) < 2 * workers:  # a short queue: Ctrl-C loses little
                 i = todo.popleft()
                 in_flight[ex.submit(_worker_run, i)] = i
@@ -346,19 +349,27 @@ def _run_pool(
                         f"{len(writer.completed_indices())} finished trials are kept in {writer.path}: "
                         "run the same command again to resume"
                     ) from exc
+                except Exception as exc:  # noqa: BLE001 - the trial function failed: stop, then re-raise
+                    error = exc
+                    break
                 writer.append(rec)
                 added += 1
                 bar.advance(skipped + added)
-        if stop.requested:  # keep what already finished, drop the rest
-            for fut in [f for f in in_flight if f.done() and not f.cancelled() and f.exception() is None]:
+        # Stop (Ctrl-C or a failed trial): drop the trials not started, let the running ones
+        # finish and keep them. Workers are never killed here: one killed while sending its
+        # result would leave a partial message that hangs the pool's reader thread.
+        for fut in in_flight:
+            fut.cancel()
+        ex.shutdown(wait=True)
+        for fut in sorted(in_flight, key=lambda f: in_flight[f]):
+            if not fut.cancelled() and fut.exception() is None:
                 writer.append(fut.result())
                 added += 1
-    except BaseException:
+                bar.advance(skipped + added)
+    except BaseException:  # a second Ctrl-C, or a worker that died: stop the pool now
         _terminate(ex)
         raise
-    if stop.requested:
-        _terminate(ex)
-    else:
-        ex.shutdown(wait=True)
+    if error is not None:
+        raise error
     return added
 

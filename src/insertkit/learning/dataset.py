@@ -610,8 +610,22 @@ def _atomic_write_text(p: Path, text: str) -> None:
     os.replace(tmp, p)
 
 
-def _config_diff(a: Config, b: Config, limit: int = 4) -> list[str]:
-    """Dotted names of the fields that differ between two configs (at most ``limit``)."""
+#: Config sections that act only after collection (training, the insertion loop, the camera
+#: of the evaluation): changing them does not change a trial, so a dataset still resumes.
+_NOT_TRIAL_SECTIONS = ("model", "insertion", "camera")
+
+
+def _trial_identity(config: Config) -> dict[str, Any]:
+    """The part of a config that decides a trial's result (without seed and trial count)."""
+    d = config.model_dump(mode="json")
+    for key in (*_NOT_TRIAL_SECTIONS, "seed"):
+        d.pop(key, None)
+    d["exploration"].pop("trials", None)
+    return d
+
+
+def _config_diff(a: dict[str, Any], b: dict[str, Any], limit: int = 4) -> list[str]:
+    """'name: file X, now Y' for the fields that differ between two config dicts (at most ``limit``)."""
 
     def flat(d: Any, prefix: str = "") -> dict[str, Any]:
         out: dict[str, Any] = {}
@@ -622,7 +636,7 @@ def _config_diff(a: Config, b: Config, limit: int = 4) -> list[str]:
                 out[f"{prefix}{k}"] = v
         return out
 
-    fa, fb = flat(a.model_dump(mode="json")), flat(b.model_dump(mode="json"))
+    fa, fb = flat(a), flat(b)
     diff = [f"{k}: file {fa.get(k)!r}, now {fb.get(k)!r}" for k in sorted(set(fa) | set(fb)) if fa.get(k) != fb.get(k)]
     return diff[:limit] + ([f"... {len(diff) - limit} more"] if len(diff) > limit else [])
 
@@ -632,8 +646,9 @@ class DatasetWriter:
 
     Opening never modifies the file: the main file is created (or opened for writing)
     at the first :meth:`append`. On opening, an existing file or journal must match
-    ``config`` (``exploration.trials`` and ``seed`` aside), ``seed`` and the library
-    version; a journal left ``dirty`` by a killed writer is replayed first (see the
+    ``seed``, the library version and every config section that decides a trial's result
+    (all but ``exploration.trials``, ``seed`` and the post-collection sections ``model``,
+    ``insertion`` and ``camera``); a journal left ``dirty`` by a killed writer is replayed first (see the
     module docstring). Use as a context manager, or call :meth:`close`.
 
     Args:
@@ -707,6 +722,8 @@ class DatasetWriter:
         """
         if self._closed:
             raise DataError(f"{self.path}: the writer is closed")
+        if not self._main_ok:
+            raise DataError(f"{self.path}: an earlier write failed; open the dataset again to repair it from its journal")
         rec = record.normalized()
         if rec.index in self._completed:
             raise DataError(f"{self.path} already holds trial {rec.index}; a trial is never written twice")
@@ -765,9 +782,11 @@ class DatasetWriter:
             fd = os.open(lp, os.O_RDWR | os.O_CREAT, 0o644)
             try:
                 fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except OSError:
+            except OSError as exc:
                 os.close(fd)
-                raise DataError(f"{self.path} is being written by another process (lock {lp} is held)") from None
+                if exc.errno in (errno.EAGAIN, errno.EACCES, errno.EWOULDBLOCK):
+                    raise DataError(f"{self.path} is being written by another process (lock {lp} is held)") from None
+                return  # a filesystem without flock (some NFS): only HDF5's own file lock remains
             # The previous holder may have unlinked the lock file after we opened it.
             try:
                 same = os.fstat(fd).st_ino == os.stat(lp).st_ino
@@ -800,12 +819,10 @@ class DatasetWriter:
                 "results could differ, so it is not resumed: write to another --out or pass --overwrite"
             )
         theirs = _parse_config(config_toml, where)
-        ours = self.config
-        norm = {"exploration": {"trials": 1}}
-        if theirs.with_updates(seed=0, **norm) != ours.with_updates(seed=0, **norm):
-            diff = "; ".join(_config_diff(theirs.with_updates(seed=0, **norm), ours.with_updates(seed=0, **norm)))
+        diff = _config_diff(_trial_identity(theirs), _trial_identity(self.config))
+        if diff:
             raise DataError(
-                f"{where} was collected with a different config ({diff}); use the same config, "
+                f"{where} was collected with a different config ({'; '.join(diff)}); use the same config, "
                 "write to another --out, or pass --overwrite to discard it"
             )
 

@@ -35,7 +35,7 @@ from insertkit.errors import ConfigError
 from insertkit.learning.collection import trial_rng, trial_seed
 from insertkit.learning.dataset import TrialRecord
 
-__all__ = ["run_exploration_trial", "sample_misalignment"]
+__all__ = ["check_exploration_config", "run_exploration_trial", "sample_misalignment"]
 
 #: ``robot_factory(config, seed) -> Robot`` with the simulator's ``reset(tip, hole_xy=...)``.
 RobotFactory = Callable[[Config, int], Any]
@@ -58,6 +58,17 @@ def sample_misalignment(rng: np.random.Generator, radius_m: float, region: str =
         u, t = rng.random(), rng.uniform(0.0, 2.0 * np.pi)
         return radius_m * np.sqrt(u) * np.array([np.cos(t), np.sin(t)])
     raise ConfigError(f"exploration.region must be 'square' or 'disc' (got {region!r})")
+
+
+def check_exploration_config(config: Config) -> None:
+    """Raise ConfigError for exploration settings this trial cannot run (checked before any worker starts)."""
+    if config.exploration.approach != "straight":
+        raise ConfigError(
+            f"exploration.approach = {config.exploration.approach!r} is not implemented for "
+            "data collection yet; use 'straight'"
+        )
+    if config.exploration.region not in ("square", "disc"):  # pragma: no cover - the config validates it
+        raise ConfigError(f"exploration.region must be 'square' or 'disc' (got {config.exploration.region!r})")
 
 
 def _mujoco_robot(config: Config, seed: int) -> Any:
@@ -90,11 +101,7 @@ def run_exploration_trial(
     Raises:
         ConfigError: ``exploration.approach = "dmp"`` (not available for exploration yet).
     """
-    if config.exploration.approach != "straight":
-        raise ConfigError(
-            f"exploration.approach = {config.exploration.approach!r} is not implemented for "
-            "data collection yet; use 'straight'"
-        )
+    check_exploration_config(config)
     rng = trial_rng(seed, index)
     d = sample_misalignment(rng, config.exploration_radius_m, config.exploration.region)
     sensor_seed = int(rng.integers(0, 2**63))
