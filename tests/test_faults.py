@@ -79,3 +79,21 @@ def test_same_seed_same_faults():
         r2.command(r2.read().commanded_position)
         assert r1.read().seq == r2.read().seq
         np.testing.assert_array_equal(r1.read().wrench, r2.read().wrench)
+
+
+def test_bias_hiding_the_contact_force_is_caught_by_the_stiffness_cross_check():
+    # A -25 N bias step makes the sensor read a pull while the peg presses on the rim: the
+    # force limit cannot see the real force, but the stiffness controller's spring can.
+    cfg, robot, target = faulty({"bias_step_force_n": (0.0, 0.0, -25.0), "bias_step_at_s": 1.2})
+    res = run_descent(robot, cfg, target_xy=target, stop_on_steady=False, max_duration_s=6.0)
+    assert res.reason == "sensor_mismatch"
+    kz = cfg.robot.stiffness_n_per_m[2]
+    spring = kz * (res.trace.measured_position[:, 2] - res.trace.commanded_position[:, 2])
+    assert spring.max() < cfg.safety.force_limit_n  # the real contact force stayed bounded
+
+
+def test_no_false_mismatch_in_normal_descents():
+    for dx in (0.0005, 0.003, 0.009):
+        cfg, robot, target = faulty({}, dx=dx)
+        res = run_descent(robot, cfg, target_xy=target, stop_on_steady=False, max_duration_s=5.0)
+        assert res.reason in ("inserted", "timeout"), res.fault_detail

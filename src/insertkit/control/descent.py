@@ -185,7 +185,7 @@ def run_descent(
         max_duration_s: cap (default descent.max_duration_s).
     """
     period = robot.control_period_s
-    sup = supervisor or SafetySupervisor(config.safety)
+    sup = supervisor or SafetySupervisor.from_config(config)
     det = SteadyStateDetector.from_config(config.steady_state, period)
     ctrl: AccommodationController | StiffnessPassthrough = (
         AccommodationController.from_config(config.accommodation) if controller == "gac" else StiffnessPassthrough()

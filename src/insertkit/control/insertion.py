@@ -136,7 +136,7 @@ def insert(
     if controller == "lfd+sl" and model is None:
         raise ValueError("controller 'lfd+sl' needs a model")
     ic, dc = config.insertion, config.descent
-    sup = supervisor or SafetySupervisor(config.safety)
+    sup = supervisor or SafetySupervisor.from_config(config)
     goal = np.asarray(goal_estimate, dtype=float).reshape(3)
     first_aim = goal[:2].copy()
     aim = first_aim.copy()

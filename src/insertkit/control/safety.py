@@ -12,6 +12,10 @@ reason code     condition
 ``sensor_fault`` the sensor or arm reports a fault (SENSOR_FAULT, PROTECTIVE_STOP)
 ``force_limit`` ``|F| > force_limit_n`` or ``|M| > torque_limit_nm`` (contact wrench)
 ``drift``       free-space reading after a retract differs from zero (see ``check_drift``)
+``sensor_mismatch`` the sensor's Fz and the stiffness controller's spring force
+                ``Kz*(z - z_c)`` disagree by more than ``mismatch_tolerance_n`` for
+                ``mismatch_ticks`` ticks: a bias or gain fault that hides the real
+                contact force from the force limit (needs ``stiffness_z_n_per_m``)
 ==============  =============================================================
 
 A fault is absorbing: once latched, ``check`` keeps returning it and ``allows_motion``
@@ -25,19 +29,25 @@ import math
 
 import numpy as np
 
-from insertkit.config import SafetyConfig
+from insertkit.config import Config, SafetyConfig
 from insertkit.robot import Health, RobotState
 
 __all__ = ["FAULT_REASONS", "SafetySupervisor"]
 
-FAULT_REASONS = ("nan", "stale", "saturated", "sensor_fault", "force_limit", "drift")
+FAULT_REASONS = ("nan", "stale", "saturated", "sensor_fault", "force_limit", "drift", "sensor_mismatch")
 
 
 class SafetySupervisor:
     """Latching fault detector over the robot's state stream."""
 
-    def __init__(self, config: SafetyConfig | None = None) -> None:
+    @classmethod
+    def from_config(cls, config: Config) -> SafetySupervisor:
+        """The supervisor with the stiffness cross-check armed from ``config.robot``."""
+        return cls(config.safety, stiffness_z_n_per_m=config.robot.stiffness_n_per_m[2])
+
+    def __init__(self, config: SafetyConfig | None = None, *, stiffness_z_n_per_m: float | None = None) -> None:
         self.config = config or SafetyConfig()
+        self.stiffness_z_n_per_m = stiffness_z_n_per_m
         self.reset()
 
     def reset(self) -> None:
@@ -46,6 +56,7 @@ class SafetySupervisor:
         self.fault_detail: str = ""
         self._last_seq: int | None = None
         self._same_seq = 0
+        self._mismatch = 0
 
     @property
     def allows_motion(self) -> bool:
@@ -88,6 +99,20 @@ class SafetySupervisor:
         m = math.sqrt(mx * mx + my * my + mz * mz)
         if m > self.config.torque_limit_nm:
             return self._latch("force_limit", f"|M| = {m:.2f} N*m > {self.config.torque_limit_nm} N*m")
+        tol = self.config.mismatch_tolerance_n
+        if tol is not None and self.stiffness_z_n_per_m is not None:
+            # Quasi-statically the contact force on the peg equals the stiffness controller's
+            # spring force K*(x - x_c); the sensor's Fz (rotated to the base) must agree.
+            r = state.sensor_rotation[2]
+            fz_sensor = r[0] * fx + r[1] * fy + r[2] * fz
+            fz_spring = self.stiffness_z_n_per_m * (state.position[2] - state.commanded_position[2])
+            self._mismatch = self._mismatch + 1 if abs(fz_sensor - fz_spring) > tol else 0
+            if self._mismatch >= self.config.mismatch_ticks:
+                return self._latch(
+                    "sensor_mismatch",
+                    f"sensor Fz {fz_sensor:.1f} N but the stiffness controller implies {fz_spring:.1f} N "
+                    f"for {self._mismatch} ticks",
+                )
         return None
 
     def check_drift(self, free_space_wrench: np.ndarray) -> str | None:
