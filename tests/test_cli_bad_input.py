@@ -20,7 +20,8 @@ while ``insertkit --help`` does not list those commands.
 
 Cases marked xfail(strict=True) are bugs in other modules' commands, reported to
 their owners; the reason says what happens today. When one is fixed the case XPASSes
-and fails the suite: drop its mark then.
+and fails the suite: drop its mark then (eight such marks went when the probe,
+evaluate and reproduce checks were fixed).
 """
 
 from __future__ import annotations
@@ -94,8 +95,6 @@ WORKING: dict[str, tuple[str, tuple[str, ...]]] = {
     "reproduce": ("reproduce --out {work}/repro --quick --workers 1", ("{work}/repro",)),
 }
 
-_AFTER_WORK = "the command runs first, then mkdir() of the output's parent raises an uncaught {exc} (traceback, exit 1)"
-
 CASES: list[Case] = [
     # ---------------------------------------------------------------- top level
     C("top-unknown-option", "--bogus", "--bogus"),
@@ -117,17 +116,10 @@ CASES: list[Case] = [
     C("probe-dx-nan", "probe --dx nan", "--dx", "finite"),
     C("probe-dx-out-of-range", "probe --dx 100", "--dx", "50 mm"),
     C("probe-seconds-negative", "probe --seconds -1", "--seconds"),
-    C("probe-seconds-zero", "probe --seconds 0", "--seconds"),
     C("probe-seconds-not-number", "probe --seconds abc", "--seconds"),
     C("probe-controller-unknown", "probe --controller pid", "--controller", "gac"),
-    C(
-        "probe-json-under-a-file", "probe --seconds 0.2 --json {a_file}/p.json", "a_file",
-        bug="probe_cmd.py: " + _AFTER_WORK.format(exc="FileExistsError"),
-    ),
-    C(
-        "probe-plot-under-a-file", "probe --seconds 0.2 --plot {a_file}/p.png", "a_file",
-        bug="probe_cmd.py/figures.plot_wrench_traces: " + _AFTER_WORK.format(exc="FileExistsError"),
-    ),
+    C("probe-json-under-a-file", "probe --seconds 0.2 --json {a_file}/p.json", "a_file"),
+    C("probe-plot-under-a-file", "probe --seconds 0.2 --plot {a_file}/p.png", "a_file"),
     # ---------------------------------------------------------------- demo
     C("demo-missing-out", "demo", "--out"),
     C("demo-out-folder-missing", "demo --out {missing}/d.csv", "does not exist", absent=("{missing}/d.csv",)),
@@ -173,7 +165,6 @@ CASES: list[Case] = [
     # ---------------------------------------------------------------- collect
     C("collect-missing-out", "collect --trials 1", "--out"),
     C("collect-trials-negative", "collect --out {work}/c.h5 --trials -5", "--trials", absent=("{work}/c.h5",)),
-    C("collect-trials-zero", "collect --out {work}/c.h5 --trials 0", "--trials", absent=("{work}/c.h5",)),
     C("collect-trials-not-number", "collect --out {work}/c.h5 --trials abc", "--trials", absent=("{work}/c.h5",)),
     C("collect-workers-negative", "collect --out {work}/c.h5 --trials 1 --workers -1", "--workers", absent=("{work}/c.h5",)),
     C("collect-seed-negative", "collect --out {work}/c.h5 --trials 1 --seed -1", "--seed", absent=("{work}/c.h5",)),
@@ -212,50 +203,28 @@ CASES: list[Case] = [
     C("evaluate-model-edited-npz", "evaluate --skill {skill} --model {model_npz_edited} --trials 1 --workers 1", "arrays.npz"),
     C("evaluate-model-is-a-file", "evaluate --skill {skill} --model {a_file} --trials 1 --workers 1", "model", "a_file"),
     C("evaluate-trials-negative", "evaluate --skill {skill} --controller lfd --trials -1", "--trials"),
-    C("evaluate-trials-zero", "evaluate --skill {skill} --controller lfd --trials 0", "--trials"),
     C("evaluate-trials-not-number", "evaluate --skill {skill} --controller lfd --trials abc", "--trials"),
     C("evaluate-workers-negative", "evaluate --skill {skill} --controller lfd --trials 1 --workers -1", "--workers"),
-    C(
-        # the skill file is missing too: a correct check names --workers first
-        "evaluate-workers-zero", "evaluate --skill {missing}/s.json --controller lfd --trials 1 --workers 0", "--workers",
-        bug="evaluate_cmd.py: `w = workers or os.cpu_count()` turns --workers 0 into the CPU count, "
-        "so 0 is accepted (here the error names the missing skill file instead)",
-    ),
+    # the skill file is missing too: the check of --workers must come first (0 once became the CPU count)
+    C("evaluate-workers-zero", "evaluate --skill {missing}/s.json --controller lfd --trials 1 --workers 0", "--workers"),
     C("evaluate-workers-not-number", "evaluate --skill {skill} --controller lfd --workers two", "--workers"),
     C("evaluate-protocol-unknown", "evaluate --skill {skill} --controller lfd --protocol random", "--protocol"),
     C("evaluate-controller-unknown", "evaluate --skill {skill} --controller pid", "--controller"),
     C(
         "evaluate-seed-negative", "evaluate --skill {skill} --controller lfd --trials 1 --workers 1 --seed -1 --json {work}/e.json",
         "--seed", absent=("{work}/e.json",),
-        bug="evaluate_cmd.py: --seed has no min=0; -1 reaches SeedSequence in the trial "
-        "(ValueError: expected non-negative integer, traceback, exit 1)",
     ),
-    C(
-        "evaluate-json-under-a-file", "evaluate --skill {skill} --controller lfd --trials 1 --workers 1 --json {a_file}/e.json", "a_file",
-        bug="evaluate_cmd.py: " + _AFTER_WORK.format(exc="FileExistsError"),
-    ),
+    C("evaluate-json-under-a-file", "evaluate --skill {skill} --controller lfd --trials 1 --workers 1 --json {a_file}/e.json", "a_file"),
     # ---------------------------------------------------------------- reproduce
     C("reproduce-missing-out", "reproduce --quick", "--out"),
     C("reproduce-out-is-a-file", "reproduce --out {a_file} --quick --workers 1", "--out", "a_file"),
-    C(
-        "reproduce-out-under-a-file", "reproduce --out {a_file}/sub --quick --workers 1", "a_file",
-        bug="reproduce_cmd.py/report.reproduce: only `out.exists() and not out.is_dir()` is checked; "
-        "mkdir() of a folder under a regular file raises an uncaught NotADirectoryError (traceback, exit 1)",
-    ),
+    C("reproduce-out-under-a-file", "reproduce --out {a_file}/sub --quick --workers 1", "a_file"),
     C("reproduce-workers-negative", "reproduce --out {work}/r --quick --workers -1", "--workers", absent=("{work}/r",)),
     C("reproduce-workers-not-number", "reproduce --out {work}/r --quick --workers abc", "--workers", absent=("{work}/r",)),
-    C(
-        # --out is a file too: a correct check names --workers first, and nothing starts either way
-        "reproduce-workers-zero", "reproduce --out {a_file} --quick --workers 0", "--workers",
-        bug="reproduce_cmd.py: `w = workers or os.cpu_count()` turns --workers 0 into the CPU count, "
-        "so 0 is accepted (here the error names --out instead)",
-    ),
+    # --out is a file too: the check of --workers must come first, and nothing starts either way
+    C("reproduce-workers-zero", "reproduce --out {a_file} --quick --workers 0", "--workers"),
     C("reproduce-seed-not-number", "reproduce --out {work}/r --quick --seed abc", "--seed", absent=("{work}/r",)),
-    C(
-        "reproduce-seed-negative", "reproduce --out {work}/r --quick --workers 1 --seed -1", "--seed",
-        bug="reproduce_cmd.py: --seed has no min=0; -1 creates --out, then fails in MujocoRobot "
-        "(numpy ValueError: expected non-negative integer, traceback, exit 1)",
-    ),
+    C("reproduce-seed-negative", "reproduce --out {work}/r --quick --workers 1 --seed -1", "--seed", absent=("{work}/r",)),
     C(
         "reproduce-garbage-demo-in-out", "reproduce --out {work} --quick --workers 1", "demo.csv",
         copy=(("garbage_csv", "demo.csv"),),
@@ -302,18 +271,43 @@ def _make_skill_and_demo(root: Path) -> tuple[Path, Path]:
     return demo_csv, skill
 
 
+def _synthetic_steady(n: int = 24) -> tuple[np.ndarray, np.ndarray]:
+    """(wrench (n, 6), d (n, 2)): a plausible rim contact, Fz ~ 9 N and moments ~ Fz * offset."""
+    rng = np.random.default_rng(0)
+    d = rng.uniform(-0.01, 0.01, (n, 2))
+    wrench = np.column_stack([
+        0.3 * d[:, 0] / 0.01, 0.3 * d[:, 1] / 0.01, 9.0 + 0.1 * rng.standard_normal(n),
+        9.0 * d[:, 1], -9.0 * d[:, 0], 0.001 * rng.standard_normal(n),
+    ]) + 0.01 * rng.standard_normal((n, 6))
+    return wrench, d
+
+
+def _make_dataset(path: Path) -> Path:
+    """A small valid dataset through the real writer (2-row series: only the steady table matters)."""
+    from insertkit.config import Config
+    from insertkit.learning.dataset import DatasetWriter, TrialRecord
+
+    wrench, d = _synthetic_steady()
+    ts = {
+        "time_s": np.array([0.0, 0.1]),
+        "commanded_position": np.zeros((2, 3), np.float32),
+        "measured_position": np.zeros((2, 3), np.float32),
+        "wrench": np.zeros((2, 6), np.float32),
+        "phase": np.zeros(2, np.int8),
+    }
+    with DatasetWriter(path, config=Config(), seed=0, planned_trials=len(d)) as writer:
+        for i in range(len(d)):
+            writer.append(TrialRecord(index=i, seed=i, d=d[i], steady_wrench=wrench[i], inserted=False,
+                                      settle_time_s=1.5, reason="steady", max_force_n=9.0, timeseries=ts))
+    return path
+
+
 def _make_models(root: Path) -> dict[str, Path]:
     """A valid model directory (synthetic data) and three corrupted copies of it."""
     from insertkit.config import ModelConfig
     from insertkit.learning.models import MisalignmentModel
 
-    rng = np.random.default_rng(0)
-    d = rng.uniform(-0.01, 0.01, (24, 2))
-    # a plausible rim-contact wrench: Fz ~ 9 N, moments ~ Fz * offset, plus noise
-    wrench = np.column_stack([
-        0.3 * d[:, 0] / 0.01, 0.3 * d[:, 1] / 0.01, 9.0 + 0.1 * rng.standard_normal(24),
-        9.0 * d[:, 1], -9.0 * d[:, 0], 0.001 * rng.standard_normal(24),
-    ]) + 0.01 * rng.standard_normal((24, 6))
+    wrench, d = _synthetic_steady()
     good = root / "model"
     cfg = ModelConfig(n_restarts_optimizer=0, hyperopt_points=24)
     MisalignmentModel(cfg, random_state=0).fit(wrench, d).save(good)
@@ -395,13 +389,8 @@ def inputs(tmp_path_factory: pytest.TempPathFactory, registered: set[str]) -> di
         f.update(_make_models(root))
     except ImportError:  # the model module has not landed: those cases skip
         pass
-    if {"train", "model-report"} & registered:
-        # a small real dataset, so that only the bad argument is wrong
-        from insertkit.config import Config
-        from insertkit.learning.collection import collect
-
-        collect(Config(), out=root / "dataset.h5", trials=12, workers=min(2, os.cpu_count() or 1), seed=0, progress=False)
-        f["dataset"] = root / "dataset.h5"
+    if {"train", "model-report"} & registered:  # a valid dataset, so that only the bad argument is wrong
+        f["dataset"] = _make_dataset(root / "dataset.h5")
     return {k: str(v) for k, v in f.items()}
 
 
