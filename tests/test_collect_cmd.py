@@ -36,8 +36,9 @@ def test_region_and_config_file(tmp_path: Path) -> None:
     cfg = tmp_path / "c.toml"
     cfg.write_text("seed = 5\n[exploration]\nradius_m = 0.004\n")
     out = tmp_path / "disc.h5"
-    res = run("--trials", "3", "--workers", "0", "--region", "disc", "--config", str(cfg), "--out", str(out), "--no-progress")
+    res = run("--trials", "3", "--workers", "0", "--region", "disc", "--config", str(cfg), "--out", str(out))
     assert res.exit_code == 0, res.output
+    assert "3/3" in res.stderr and "trials/min" in res.stderr  # the progress bar
     data = read_steady(out)
     assert data.seed == 5 and data.config.exploration.region == "disc"
     assert (data.d[:, 0] ** 2 + data.d[:, 1] ** 2 <= 0.004**2).all()

@@ -237,3 +237,10 @@ def test_interrupt_in_process_raises_collection_interrupted(tmp_path: Path, monk
     assert isinstance(info.value, KeyboardInterrupt)
     assert info.value.completed == 3 and info.value.planned == 10
     assert read_steady(tmp_path / "d.h5").index.tolist() == [0, 1, 2]
+
+
+def test_progress_bar_shows_rate(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    res = collect(CFG, out=tmp_path / "d.h5", trials=5, workers=0, seed=0, trial_fn=helpers.fake_trial, progress=True)
+    assert res.added == 5
+    err = capsys.readouterr().err
+    assert "5/5" in err and "trials/min" in err
