@@ -62,3 +62,18 @@ def test_small_misalignment_inserts_and_large_rests_on_rim():
     assert rim.steady_wrench[4] < 0  # dx > 0: the rim pushes up on the +x side -> My < 0
     assert 0.5 < rim.settle_time_s < 5.0
     assert (rim.trace.phase == PHASE_CONTACT).any()
+
+
+def test_limit_descent_speed_slows_only_below_the_hover_height():
+    from insertkit.control.descent import limit_descent_speed
+
+    z = np.linspace(0.02, -0.008, 101)  # 0.28 mm per row, straight down
+    ref = np.column_stack([np.linspace(0, 0.01, 101), np.zeros(101), z])
+    out = limit_descent_speed(ref, max_step_m=5e-5, below_z_m=0.004)
+    np.testing.assert_array_equal(out[:, :2], ref[:, :2])
+    above = ref[:, 2] >= 0.004
+    np.testing.assert_allclose(out[above, 2], ref[above, 2])
+    steps = np.diff(out[:, 2])
+    assert steps.min() >= -0.28e-3 - 1e-12
+    below = out[:-1, 2] < 0.004
+    assert np.all(steps[below] >= -5e-5 - 1e-12)

@@ -9,6 +9,12 @@ from insertkit.faults import FaultyRobot
 from insertkit.sim import MujocoRobot
 
 
+def spring_force(cfg, res):
+    """(N,) the z spring force Kz*(z - z_c) of the stiffness controller over an attempt (N)."""
+    kz = cfg.robot.stiffness_n_per_m[2]
+    return kz * (res.trace.measured_position[:, 2] - res.trace.commanded_position[:, 2])
+
+
 def faulty(faults: dict, *, seed=0, dx=0.006):
     cfg = Config()
     robot = FaultyRobot(MujocoRobot(cfg, seed=seed), FaultConfig(**faults), seed=seed)
@@ -31,9 +37,10 @@ def test_each_fault_ends_the_descent_safely_with_its_reason(faults, reason):
     cfg, robot, target = faulty(faults)
     res = run_descent(robot, cfg, target_xy=target)
     assert res.reason == reason and not res.inserted
-    # the arm retracted above the plate, and the true contact force stayed bounded
+    # the arm retracted above the plate, and the real contact force (the stiffness
+    # controller's spring, independent of the faulty sensor) stayed bounded
     assert robot.read().position[2] > 0.0
-    assert res.max_force_n < cfg.safety.force_limit_n
+    assert spring_force(cfg, res).max() < cfg.safety.force_limit_n
 
 
 def test_latency_delays_the_wrench_by_k_ticks():
@@ -87,9 +94,7 @@ def test_bias_hiding_the_contact_force_is_caught_by_the_stiffness_cross_check():
     cfg, robot, target = faulty({"bias_step_force_n": (0.0, 0.0, -25.0), "bias_step_at_s": 1.2})
     res = run_descent(robot, cfg, target_xy=target, stop_on_steady=False, max_duration_s=6.0)
     assert res.reason == "sensor_mismatch"
-    kz = cfg.robot.stiffness_n_per_m[2]
-    spring = kz * (res.trace.measured_position[:, 2] - res.trace.commanded_position[:, 2])
-    assert spring.max() < cfg.safety.force_limit_n  # the real contact force stayed bounded
+    assert spring_force(cfg, res).max() < cfg.safety.force_limit_n  # the real contact force stayed bounded
 
 
 def test_no_false_mismatch_in_normal_descents():

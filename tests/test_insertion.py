@@ -84,3 +84,48 @@ def test_lfd_sl_needs_a_model(pipeline):
     robot = MujocoRobot(pipeline.config, seed=0)
     with pytest.raises(ValueError):
         insert(robot, pipeline.config, goal_estimate=[0, 0, -0.008], controller="lfd+sl")
+
+
+class TrueForceRobot(MujocoRobot):
+    """The simulated robot, recording the largest true (noise-free) contact force per tick."""
+
+    def command(self, position, orientation=None):
+        super().command(position, orientation)
+        self.true_max_n = max(getattr(self, "true_max_n", 0.0), float(np.linalg.norm(self.true_contact_wrench()[:3])))
+
+
+@pytest.mark.parametrize("tau", [None, 3.0])
+def test_fast_dmp_approach_keeps_the_true_contact_force_near_the_gac_bound(pipeline, tau):
+    # A DMP played faster than demonstrated reaches the plate at several cm/s; near the plate
+    # the reference is slowed to v, so the first contact stays close to v*T*(1-gamma)/K_a.
+    cfg = pipeline.config
+    robot = TrueForceRobot(cfg, seed=0)
+    robot.reset(cfg.demo.start_position_m)
+
+    class Fast:
+        goal_ = pipeline.skill.goal_
+
+        def rollout(self, start, goal, *, dt=None):
+            return pipeline.skill.rollout(start, goal, dt=dt, tau=tau)
+
+    res = insert(robot, cfg, goal_estimate=[0.006, -0.003, pipeline.skill.goal_[2]], skill=Fast(), controller="lfd")
+    assert res.reason == "not_inserted"  # on the rim, and no false sensor_mismatch at speed
+    bound = cfg.accommodation.predicted_force_n(1 / 280)
+    assert robot.true_max_n < 1.3 * bound
+    assert res.max_force_n < 1.3 * bound
+
+
+def test_true_contact_force_stays_under_the_limit_in_the_corrective_loop(pipeline):
+    cfg = pipeline.config
+    robot = TrueForceRobot(cfg, seed=3)
+    robot.reset(cfg.demo.start_position_m)
+    res = insert(robot, cfg, goal_estimate=[-0.009, 0.008, pipeline.skill.goal_[2]], skill=pipeline.skill, model=pipeline.model)
+    assert res.success
+    assert robot.true_max_n < cfg.safety.force_limit_n
+
+
+def test_last_attempt_does_not_step_or_move(pipeline):
+    cfg = pipeline.config.with_updates(insertion={"max_attempts": 1})
+    res = run(pipeline, (0.007, 0.007), "lfd+sl", config=cfg)
+    assert res.reason == "max_attempts" and res.n_attempts == 1
+    assert res.attempts[0].step_m is None

@@ -177,8 +177,8 @@ class SafetyConfig(_Section):
     )
     drift_tolerance_n: PositiveFloat = Field(0.5, description="free-space |F| after retract")
     drift_tolerance_nm: PositiveFloat = Field(0.02, description="free-space |M| after retract")
-    mismatch_tolerance_n: PositiveFloat | None = Field(
-        8.0, description="|Fz(sensor) - Kz*(z - z_c)| above this is a sensor fault; None: no cross-check"
+    mismatch_tolerance_n: NonNegFloat = Field(
+        8.0, description="|Fz(sensor) - Kz*(z - z_c)| above this is a sensor fault; 0: no cross-check"
     )
     mismatch_ticks: Annotated[int, Field(ge=1, le=10000)] = Field(
         42, description="ticks the disagreement must persist (filters impacts and tracking lag)"

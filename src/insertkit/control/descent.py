@@ -40,6 +40,7 @@ __all__ = [
     "Trace",
     "move_to",
     "retract",
+    "limit_descent_speed",
     "run_descent",
 ]
 
@@ -158,6 +159,27 @@ def retract(robot: Robot, config: Config, *, height_m: float | None = None) -> N
     move_to(robot, target, speed_m_s=config.descent.retract_speed_m_s, start=start)
 
 
+def limit_descent_speed(reference: NDArray[np.float64], *, max_step_m: float, below_z_m: float) -> NDArray[np.float64]:
+    """Slow a reference (M, 3) to at most ``max_step_m`` per row downwards once below ``below_z_m``.
+
+    A DMP replays the demonstrator's speed all the way into the hole; if the peg meets the
+    rim at that speed the contact force overshoots before the accommodation settles it (a
+    30 mm/s approach peaked at 42 N). Near the plate the reference therefore descends at
+    no more than the GAC's approach speed v (``max_step_m = v*T``), so the bound of
+    eq. (1), v*T*(1-gamma)/K_a, holds from the first contact. x and y are unchanged; the
+    slowed rows end higher than the DMP, and the constant-speed continuation takes over.
+    """
+    out = reference.copy()
+    z = out[0, 2]
+    for j in range(1, out.shape[0]):
+        dz = reference[j, 2] - reference[j - 1, 2]
+        if z < below_z_m and dz < -max_step_m:
+            dz = -max_step_m
+        z += dz
+        out[j, 2] = z
+    return out
+
+
 def run_descent(
     robot: Robot,
     config: Config,
@@ -199,7 +221,11 @@ def run_descent(
     st0 = robot.read()
     start = st0.commanded_position.copy()
     if reference is not None:
-        ref = np.asarray(reference, dtype=float).reshape(-1, 3)
+        ref = limit_descent_speed(
+            np.asarray(reference, dtype=float).reshape(-1, 3),
+            max_step_m=step_z,
+            below_z_m=config.descent.hover_height_m,
+        )
     else:
         xy = start[:2] if target_xy is None else np.asarray(target_xy, dtype=float).reshape(2)
         ref = np.array([[xy[0], xy[1], start[2]]])
@@ -214,10 +240,11 @@ def run_descent(
     for k in range(n_max):
         st = robot.read()
         t = st.time_s - t0
-        fault = sup.check(st)
         w = st.wrench
-        if fault is None:
-            max_force = max(max_force, float(np.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])))
+        f = float(np.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2]))
+        if f == f:  # the tick that trips the limit counts too; a NaN reading does not
+            max_force = max(max_force, f)
+        fault = sup.check(st)
         phase = PHASE_STEADY if det.settled else (PHASE_CONTACT if fault is None and w[2] > min_contact else PHASE_FREE)
         rec.add(t, st.commanded_position, st.position, w, phase)
         if fault is not None:

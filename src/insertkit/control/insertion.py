@@ -188,6 +188,8 @@ def insert(
         log.predicted_d_m = [float(v) for v in d_mean]
         log.predicted_std_m = [float(v) for v in d_std]
         log.sign_prob = [float(v) for v in p_pos]
+        if k == ic.max_attempts - 1:
+            break  # out of attempts: no step, retract or move after the last one
         log.step_m = [float(v) for v in move]
         aim = aim + move
         # Retract, check the sensor in free space, move to the new aim.

@@ -10,6 +10,7 @@ reason code     condition
 ``stale``       the sequence number has not advanced for ``stale_ticks`` ticks
 ``saturated``   the sensor reports saturation (Health.SATURATED)
 ``sensor_fault`` the sensor or arm reports a fault (SENSOR_FAULT, PROTECTIVE_STOP)
+``not_tared``   the sensor has not been tared (Health.NOT_TARED): its zero is unknown
 ``force_limit`` ``|F| > force_limit_n`` or ``|M| > torque_limit_nm`` (contact wrench)
 ``drift``       free-space reading after a retract differs from zero (see ``check_drift``)
 ``sensor_mismatch`` the sensor's Fz and the stiffness controller's spring force
@@ -34,7 +35,7 @@ from insertkit.robot import Health, RobotState
 
 __all__ = ["FAULT_REASONS", "SafetySupervisor"]
 
-FAULT_REASONS = ("nan", "stale", "saturated", "sensor_fault", "force_limit", "drift", "sensor_mismatch")
+FAULT_REASONS = ("nan", "stale", "saturated", "sensor_fault", "not_tared", "force_limit", "drift", "sensor_mismatch")
 
 
 class SafetySupervisor:
@@ -43,11 +44,20 @@ class SafetySupervisor:
     @classmethod
     def from_config(cls, config: Config) -> SafetySupervisor:
         """The supervisor with the stiffness cross-check armed from ``config.robot``."""
-        return cls(config.safety, stiffness_z_n_per_m=config.robot.stiffness_n_per_m[2])
+        # "Slow" = the command moves at most 3x the approach speed per tick (contact, holds).
+        step = 3.0 * config.accommodation.approach_speed_m_s / config.robot.control_rate_hz
+        return cls(config.safety, stiffness_z_n_per_m=config.robot.stiffness_n_per_m[2], slow_command_step_m=step)
 
-    def __init__(self, config: SafetyConfig | None = None, *, stiffness_z_n_per_m: float | None = None) -> None:
+    def __init__(
+        self,
+        config: SafetyConfig | None = None,
+        *,
+        stiffness_z_n_per_m: float | None = None,
+        slow_command_step_m: float = 1e-4,
+    ) -> None:
         self.config = config or SafetyConfig()
         self.stiffness_z_n_per_m = stiffness_z_n_per_m
+        self._slow_step_m = slow_command_step_m
         self.reset()
 
     def reset(self) -> None:
@@ -57,6 +67,7 @@ class SafetySupervisor:
         self._last_seq: int | None = None
         self._same_seq = 0
         self._mismatch = 0
+        self._last_zc: float | None = None
 
     @property
     def allows_motion(self) -> bool:
@@ -92,6 +103,8 @@ class SafetySupervisor:
             return self._latch("saturated", "F/T sensor saturated")
         if state.health & (Health.SENSOR_FAULT | Health.PROTECTIVE_STOP):
             return self._latch("sensor_fault", f"robot health flags {state.health!r}")
+        if state.health & Health.NOT_TARED:
+            return self._latch("not_tared", "the F/T sensor was not tared before the attempt")
         fx, fy, fz, mx, my, mz = w.tolist()
         f = math.sqrt(fx * fx + fy * fy + fz * fz)
         if f > self.config.force_limit_n:
@@ -100,13 +113,18 @@ class SafetySupervisor:
         if m > self.config.torque_limit_nm:
             return self._latch("force_limit", f"|M| = {m:.2f} N*m > {self.config.torque_limit_nm} N*m")
         tol = self.config.mismatch_tolerance_n
-        if tol is not None and self.stiffness_z_n_per_m is not None:
+        zc = float(state.commanded_position[2])
+        slow = self._last_zc is not None and abs(zc - self._last_zc) <= self._slow_step_m
+        self._last_zc = zc
+        if tol > 0 and self.stiffness_z_n_per_m is not None:
             # Quasi-statically the contact force on the peg equals the stiffness controller's
-            # spring force K*(x - x_c); the sensor's Fz (rotated to the base) must agree.
+            # spring force K*(x - x_c); the sensor's Fz (rotated to the base) must agree. Only
+            # while the command moves slowly: at speed the damping and inertia terms (not in
+            # the state) make the spring force a poor estimate.
             r = state.sensor_rotation[2]
             fz_sensor = r[0] * fx + r[1] * fy + r[2] * fz
-            fz_spring = self.stiffness_z_n_per_m * (state.position[2] - state.commanded_position[2])
-            self._mismatch = self._mismatch + 1 if abs(fz_sensor - fz_spring) > tol else 0
+            fz_spring = self.stiffness_z_n_per_m * (state.position[2] - zc)
+            self._mismatch = self._mismatch + 1 if slow and abs(fz_sensor - fz_spring) > tol else 0
             if self._mismatch >= self.config.mismatch_ticks:
                 return self._latch(
                     "sensor_mismatch",
