@@ -31,6 +31,8 @@ def test_probe_inserts_when_aligned(tmp_path):
     assert r.exit_code == 0, r.output
     doc = json.loads(out.read_text())
     assert doc["inserted"] is True and doc["settle_time_s"] is None
+    assert doc["settled"] is False and len(doc["steady_wrench"]) == 6
+    assert abs(doc["steady_wrench"][2]) < 1.0  # in the hole: no contact force
 
 
 def test_stiffness_probe_hits_force_limit(tmp_path):

@@ -83,6 +83,9 @@ def evaluate(
     check_writable(json_path, "--json")
     cfg = get_config(config)
     _check_inputs(model, skill, protocol, controller, trials, w)
+    from insertkit.evaluation.camera import Camera
+
+    Camera(cfg, protocol)  # type: ignore[arg-type]  # validates the camera section for this protocol
     doc = evaluate_run(
         cfg, model=model, skill=skill, protocol=protocol, controller=controller,
         trials=trials, seed=cfg.seed if seed is None else seed, workers=w,

@@ -45,13 +45,24 @@ def probe_once(
     )
 
 
+def _final_wrench(result: DescentResult, config: Config) -> np.ndarray:
+    if result.steady_wrench is not None:
+        return result.steady_wrench
+    n = max(1, round(config.steady_state.window_s * config.robot.control_rate_hz))
+    w = result.trace.wrench[-n:]
+    return w.mean(axis=0) if len(w) else np.zeros(6)
+
+
 def result_json(result: DescentResult, config: Config, **extra: object) -> dict:
     """The JSON document of a probe (public contract: see the README)."""
     period = 1.0 / config.robot.control_rate_hz
     return {
         "inserted": bool(result.inserted),
         "reason": result.reason,
-        "steady_wrench": None if result.steady_wrench is None else [float(v) for v in result.steady_wrench],
+        # Always 6 numbers: the settled wrench, or (not settled, e.g. inserted) the mean of the
+        # attempt's last window; "settled" says which.
+        "steady_wrench": [float(v) for v in _final_wrench(result, config)],
+        "settled": result.steady_wrench is not None,
         "settle_time_s": result.settle_time_s,
         "max_force_n": float(result.max_force_n),
         "predicted_force_n": float(config.accommodation.predicted_force_n(period)),
@@ -88,7 +99,7 @@ def probe(
     cfg = get_config(config)
     res = probe_once(cfg, dx_m=dx * 1e-3, dy_m=dy * 1e-3, controller=controller, seconds=seconds)  # type: ignore[arg-type]
     doc = result_json(res, cfg, controller=controller, dx_mm=dx, dy_mm=dy)
-    w = doc["steady_wrench"]
+    w = doc["steady_wrench"] if doc["settled"] else None
     typer.echo(
         f"{'inserted' if res.inserted else 'not inserted'} ({res.reason}); max |F| {res.max_force_n:.2f} N; "
         f"predicted steady Fz {doc['predicted_force_n']:.2f} N; settle "

@@ -19,6 +19,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from insertkit.config import Config
+from insertkit.errors import ConfigError
 
 Protocol = Literal["error-added", "moving-hole"]
 PROTOCOLS: tuple[str, ...] = ("error-added", "moving-hole")
@@ -36,7 +37,7 @@ class Camera:
 
     def __init__(self, config: Config, protocol: Protocol) -> None:
         if protocol not in PROTOCOLS:
-            raise ValueError(f"unknown protocol {protocol!r}; allowed: {PROTOCOLS}")
+            raise ConfigError(f"unknown protocol {protocol!r}; allowed: {', '.join(PROTOCOLS)}")
         self.protocol = protocol
         cam = config.camera
         self.radius_m = config.geometry.peg_radius_m if cam.error_radius_m is None else cam.error_radius_m
@@ -44,7 +45,7 @@ class Camera:
         self.bias_m = cam.bias_m * np.array([np.cos(th), np.sin(th)])
         self.noise_m = cam.noise_m
         if protocol == "moving-hole" and cam.bias_m > self.radius_m:
-            raise ValueError(f"camera.bias_m ({cam.bias_m}) must not exceed R ({self.radius_m})")
+            raise ConfigError(f"camera.bias_m ({cam.bias_m}) must not exceed the error radius R ({self.radius_m})")
 
     def error(self, rng: np.random.Generator) -> NDArray[np.float64]:
         """(2,) one draw of the estimation error (estimate - true), m."""

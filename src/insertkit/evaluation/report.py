@@ -58,14 +58,14 @@ class ReproduceCounts:
 Log = Callable[[str], None]
 
 
-def _probe_fig3(config: Config, path: Path) -> dict[str, Any]:
+def _probe_fig3(config: Config, path: Path, seed: int) -> dict[str, Any]:
     """Fig. 3: the same descent onto the rim with the GAC and with a plain stiffness controller."""
     from insertkit.cli.probe_cmd import probe_once
     from insertkit.evaluation.figures import plot_wrench_traces
 
     d = (0.004, 0.003)
-    gac = probe_once(config, dx_m=d[0], dy_m=d[1], controller="gac", seconds=6.0)
-    stiff = probe_once(config, dx_m=d[0], dy_m=d[1], controller="stiffness", seconds=6.0)
+    gac = probe_once(config, dx_m=d[0], dy_m=d[1], controller="gac", seconds=6.0, seed=seed)
+    stiff = probe_once(config, dx_m=d[0], dy_m=d[1], controller="stiffness", seconds=6.0, seed=seed)
     pred = config.accommodation.predicted_force_n(1.0 / config.robot.control_rate_hz)
     plot_wrench_traces(
         {"accommodation (GAC)": (gac.trace.time_s, gac.trace.wrench), "stiffness only": (stiff.trace.time_s, stiff.trace.wrench)},
@@ -119,6 +119,8 @@ def reproduce(
     from insertkit.learning.dataset import read_steady
     from insertkit.learning.demonstration import Demonstration, scripted_demonstration
     from insertkit.learning.models import MisalignmentModel
+    from rich.markup import escape
+
     from insertkit.progress import trial_progress
     from insertkit.sim import MujocoRobot
 
@@ -148,7 +150,7 @@ def reproduce(
 
     # 2. Fig. 3.
     t = time.perf_counter()
-    results["fig3"] = _probe_fig3(config, out / "fig3.png")
+    results["fig3"] = _probe_fig3(config, out / "fig3.png", s)
     timings["fig3_s"] = time.perf_counter() - t
 
     # 3. Exploration data.
@@ -167,6 +169,7 @@ def reproduce(
     # 4. Models and the model report (Table I, Fig. 5, Fig. 6, learning curve).
     t = time.perf_counter()
     keep = ~data.inserted & np.all(np.isfinite(data.wrench), axis=1)
+    log(f"training the GP models on {int(keep.sum())} contact trials ...")
     model = MisalignmentModel(config.model, random_state=s).fit(data.wrench[keep], data.d[keep])
     model_dir = out / "model"
     model.save(model_dir)
@@ -185,7 +188,7 @@ def reproduce(
             cfg_run = config.with_updates(insertion={"strategy": strategy})
             label = controller if strategy == "sign" else f"{controller}[{strategy}]"
             with trial_progress() as bar:
-                task = bar.add_task(f"{protocol} {label}", total=n, status="")
+                task = bar.add_task(escape(f"{protocol} {label}"), total=n, status="")
                 ok = [0]
 
                 def tick(o: Any, bar: Any = bar, task: Any = task, ok: list[int] = ok) -> None:
@@ -253,8 +256,17 @@ def _plot_dmp(skill: Any, demo: Any, config: Config, path: Path) -> None:
 def _model_report(data: Any, config: Config, out: Path, seed: int) -> dict[str, Any]:
     """Table I, Fig. 5, Fig. 6 and the learning curve (insertkit.learning.model_report)."""
     from insertkit.learning.model_report import compute_model_report, write_model_report
+    from insertkit.progress import trial_progress
 
-    report = compute_model_report(data.wrench, data.d, data.inserted, config=config, seed=seed)
+    with trial_progress() as bar:
+        tasks: dict[str, Any] = {}
+
+        def progress(stage: str, done: int, total: int) -> None:
+            if stage not in tasks:
+                tasks[stage] = bar.add_task(f"model report: {stage}", total=total, status="")
+            bar.update(tasks[stage], completed=done, total=total)
+
+        report = compute_model_report(data.wrench, data.d, data.inserted, config=config, seed=seed, progress=progress)
     write_model_report(report, out)
     return report
 
