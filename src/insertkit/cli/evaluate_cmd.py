@@ -9,7 +9,6 @@ from typing import Annotated
 import typer
 
 from insertkit.cli._app import ConfigOption, app, check_writable, get_config, resolve_workers, user_errors
-from insertkit.progress import trial_progress
 from insertkit.errors import ConfigError, ModelError
 
 
@@ -36,33 +35,24 @@ def _check_inputs(model: Path | None, skill: Path, protocol: str, controller: st
 def evaluate_run(cfg, *, model, skill, protocol, controller, trials, seed, workers, label=None) -> dict:  # noqa: ANN001
     """Run one protocol with a progress bar; returns the JSON document."""
     from insertkit.control.dmp import CartesianDMP
-    from insertkit.evaluation.protocols import run_protocol
+    from insertkit.evaluation.protocols import run_protocol_with_progress
     from insertkit.learning.models import MisalignmentModel
 
     # Verify the files here, once, so that a bad file is one clear error and not one per worker.
     CartesianDMP.load(skill)
     if model is not None:
         MisalignmentModel.load(model)
-    ok = 0
-    with trial_progress() as bar:
-        task = bar.add_task(label or f"{protocol} {controller}", total=trials, status="")
-
-        def tick(o) -> None:  # noqa: ANN001
-            nonlocal ok
-            ok += o.success
-            bar.update(task, advance=1, status=f"{ok} ok")
-
-        return run_protocol(
-            cfg,
-            model_dir=model,
-            skill_path=skill,
-            protocol=protocol,
-            controller=controller,
-            trials=trials,
-            seed=seed,
-            workers=workers,
-            progress=tick,
-        )
+    return run_protocol_with_progress(
+        cfg,
+        label=label or f"{protocol} {controller}",
+        model_dir=model,
+        skill_path=skill,
+        protocol=protocol,
+        controller=controller,
+        trials=trials,
+        seed=seed,
+        workers=workers,
+    )
 
 
 @app.command("evaluate")

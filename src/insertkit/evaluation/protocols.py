@@ -27,7 +27,15 @@ from insertkit.config import Config, FaultConfig
 from insertkit.control.insertion import insert
 from insertkit.evaluation.camera import PROTOCOLS, Camera
 
-__all__ = ["CONTROLLERS", "TrialOutcome", "run_protocol", "run_trial", "summarize", "wilson_interval"]
+__all__ = [
+    "CONTROLLERS",
+    "TrialOutcome",
+    "run_protocol",
+    "run_protocol_with_progress",
+    "run_trial",
+    "summarize",
+    "wilson_interval",
+]
 
 CONTROLLERS = ("lfd", "lfd+sl")
 _PROTOCOL_ID = {"error-added": 1, "moving-hole": 2}
@@ -239,3 +247,21 @@ def run_protocol(
                     progress(o)
     outcomes.sort(key=lambda o: o.trial)
     return summarize(outcomes, protocol=protocol, controller=controller, seed=seed)
+
+
+def run_protocol_with_progress(config: Config, *, label: str, **kwargs: Any) -> dict[str, Any]:
+    """:func:`run_protocol` behind a progress bar (rate, successes so far, ETA) on stderr."""
+    from rich.markup import escape
+
+    from insertkit.progress import trial_progress
+
+    ok = 0
+    with trial_progress() as bar:
+        task = bar.add_task(escape(label), total=kwargs["trials"], status="")
+
+        def tick(o: TrialOutcome) -> None:
+            nonlocal ok
+            ok += o.success
+            bar.update(task, advance=1, status=f"{ok} ok")
+
+        return run_protocol(config, progress=tick, **kwargs)

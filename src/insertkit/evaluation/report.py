@@ -114,14 +114,11 @@ def reproduce(
 ) -> dict[str, Any]:
     """Run the paper end to end; return the results document (also written to results.json)."""
     from insertkit.control.dmp import CartesianDMP
-    from insertkit.evaluation.protocols import run_protocol
+    from insertkit.evaluation.protocols import run_protocol_with_progress
     from insertkit.learning.collection import collect
     from insertkit.learning.dataset import read_steady
     from insertkit.learning.demonstration import Demonstration, scripted_demonstration
     from insertkit.learning.models import MisalignmentModel
-    from rich.markup import escape
-
-    from insertkit.progress import trial_progress
     from insertkit.sim import MujocoRobot
 
     out = Path(out_dir)
@@ -187,25 +184,17 @@ def reproduce(
         for controller, strategy in (("lfd+sl", "sign"), ("lfd+sl", "regression"), ("lfd", "sign")):
             cfg_run = config.with_updates(insertion={"strategy": strategy})
             label = controller if strategy == "sign" else f"{controller}[{strategy}]"
-            with trial_progress() as bar:
-                task = bar.add_task(escape(f"{protocol} {label}"), total=n, status="")
-                ok = [0]
-
-                def tick(o: Any, bar: Any = bar, task: Any = task, ok: list[int] = ok) -> None:
-                    ok[0] += o.success
-                    bar.update(task, advance=1, status=f"{ok[0]} ok")
-
-                doc = run_protocol(
-                    cfg_run,
-                    model_dir=model_dir,
-                    skill_path=skill_path,
-                    protocol=protocol,
-                    controller=controller,
-                    trials=n,
-                    seed=s,
-                    workers=workers,
-                    progress=tick,
-                )
+            doc = run_protocol_with_progress(
+                cfg_run,
+                label=f"{protocol} {label}",
+                model_dir=model_dir,
+                skill_path=skill_path,
+                protocol=protocol,
+                controller=controller,
+                trials=n,
+                seed=s,
+                workers=workers,
+            )
             doc["strategy"] = strategy
             name = label.replace("+", "_").replace("[", "_").replace("]", "")
             (out / f"table2_{protocol}_{name}.json").write_text(json.dumps(doc, indent=2) + "\n")
