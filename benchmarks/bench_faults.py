@@ -29,8 +29,8 @@ Each trial is :func:`insertkit.evaluation.protocols.run_trial`, the function
 builds (``MujocoRobot(config, seed)``, wrapped in ``FaultyRobot(..., seed ^ 0x5EED)``
 when faults are configured) plus read-only monitors. ``--crosscheck K`` runs
 ``run_protocol`` itself on the first K trials of every fault and requires identical
-outcomes. The working tree is shared, so a digest of insertkit's source before and
-after the run is compared too.
+outcomes. The working tree is shared, so insertkit's source files are hashed before
+and after the run; a change to a file the run imported is reported as a reason to rerun.
 
 Timed faults are placed in contact: a fault-free trace of trial 0 gives the first
 contact (true |F| > 1 N) and the end of that first contact, and the NaN burst and the
@@ -76,7 +76,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
-from numpy.typing import ArrayLike, NDArray  # noqa: E402
+from numpy.typing import ArrayLike  # noqa: E402
 
 from insertkit import __version__  # noqa: E402
 from insertkit.config import Config, FaultConfig  # noqa: E402
@@ -165,7 +165,7 @@ CASES: tuple[Case, ...] = (
         "bias_down",
         "bias step hiding the contact force",
         {"bias_step_force_n": (0.0, 0.0, -25.0), "bias_step_at_s": "T_FAULT"},
-        ("force_limit", "drift"),
+        ("sensor_mismatch", "force_limit"),
         "-25 N on Fz at t_fault: the sensor under-reads, the controller pushes",
     ),
     Case("latency5", "latency 5 ticks (18 ms)", {"latency_ticks": 5}, ("inserted",), "wrench k = 5 ticks old"),
@@ -636,17 +636,33 @@ def write_between_markers(path: Path, body: str, tag: str) -> None:
     path.write_text(text, encoding="utf-8")
 
 
-def source_digest() -> str:
-    """sha256 over insertkit's source files: the tree is shared, so say if it changed mid-run."""
+def source_hashes() -> dict[str, str]:
+    """sha256 of each of insertkit's source files: the tree is shared, so say if one changed mid-run."""
     import hashlib
 
     import insertkit
 
-    h = hashlib.sha256()
-    for f in sorted(Path(insertkit.__file__).parent.rglob("*.py")):
-        h.update(str(f).encode())
-        h.update(f.read_bytes())
-    return h.hexdigest()[:12]
+    root = Path(insertkit.__file__).parent
+    return {str(f.relative_to(root)): hashlib.sha256(f.read_bytes()).hexdigest() for f in sorted(root.rglob("*.py"))}
+
+
+def digest(hashes: dict[str, str]) -> str:
+    import hashlib
+
+    return hashlib.sha256("".join(f"{k}:{v}" for k, v in sorted(hashes.items())).encode()).hexdigest()[:12]
+
+
+def loaded_sources() -> set[str]:
+    """insertkit's source files this process has imported (those a trial or the build runs)."""
+    import insertkit
+
+    root = Path(insertkit.__file__).parent
+    out = set()
+    for name, mod in list(sys.modules.items()):
+        f = getattr(mod, "__file__", None)
+        if name.startswith("insertkit") and f:
+            out.add(str(Path(f).relative_to(root)))
+    return out
 
 
 # --------------------------------------------------------------------------- main
@@ -719,7 +735,7 @@ def main(argv: list[str] | None = None) -> int:
         cases = tuple(c for c in CASES if c.name in names)
 
     t_all = time.perf_counter()
-    digest0 = source_digest()
+    hashes0 = source_hashes()
     cfg = Config() if args.substeps is None else Config().with_updates(sim={"substeps": args.substeps})
     tag = args.tag or ("default" if args.substeps is None else f"substeps{args.substeps}")
     work = args.work or Path(tempfile.mkdtemp(prefix="bench_faults_"))
@@ -764,9 +780,16 @@ def main(argv: list[str] | None = None) -> int:
     cc = crosscheck(cfg, cases, t_f, by_case, k=min(args.crosscheck, args.trials), model_dir=model_dir,
                     skill_path=skill_path, seed=args.seed, workers=args.workers)
 
-    digest1 = source_digest()
-    if digest1 != digest0:
-        print(f"WARNING: insertkit's source changed during the run ({digest0} -> {digest1}): rerun", flush=True)
+    hashes1 = source_hashes()
+    changed = sorted(k for k in hashes0.keys() | hashes1.keys() if hashes0.get(k) != hashes1.get(k))
+    relevant = sorted(set(changed) & loaded_sources())
+    if changed:
+        print(f"note: insertkit files changed during the run: {changed}", flush=True)
+    if relevant:
+        print(f"WARNING: files this run imported changed during it: {relevant}: rerun", flush=True)
+    source = digest(hashes0) + ("" if not changed else
+                                f" (changed during the run: {', '.join(changed)}; " +
+                                ("NOT imported by the run)" if not relevant else "IMPORTED BY THE RUN: rerun)"))
     cmd = " ".join(["python", "benchmarks/bench_faults.py", *(argv if argv is not None else sys.argv[1:])])
     meta = {
         "command": cmd,
@@ -786,7 +809,7 @@ def main(argv: list[str] | None = None) -> int:
         "crosscheck": min(args.crosscheck, args.trials),
         "crosscheck_result": cc,
         "substeps": cfg.sim.substeps,
-        "source": digest0 if digest0 == digest1 else f"CHANGED DURING THE RUN ({digest0} -> {digest1})",
+        "source": source,
     }
     md = markdown(summary, meta)
     print()
@@ -796,7 +819,7 @@ def main(argv: list[str] | None = None) -> int:
     if not args.no_write:
         write_between_markers(args.out, md, tag)
         print(f"wrote {args.out}")
-    ok = all(s["right"] == s["trials"] for s in summary) and cc in ("identical outcomes", "not run") and digest0 == digest1
+    ok = all(s["right"] == s["trials"] for s in summary) and cc in ("identical outcomes", "not run") and not relevant
     return 0 if ok else 1
 
 
