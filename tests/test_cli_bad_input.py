@@ -151,15 +151,11 @@ CASES: list[Case] = [
     C("dmp-rollout-goal-nan", "dmp rollout {skill} --goal nan 0 0 --csv {work}/r.csv", "goal", "finite", absent=("{work}/r.csv",)),
     C(
         "dmp-rollout-goal-absurd", "dmp rollout {skill} --goal 1e300 0 0 --csv {work}/r.csv", "goal", absent=("{work}/r.csv",),
-        bug="dmp_cmd.py/CartesianDMP.rollout: no range check on --goal/--start: 1e300 m is accepted, "
-        "a RuntimeWarning (overflow) goes to stderr, it prints 'ends inf mm from the goal' and exits 0",
     ),
     C("dmp-rollout-tau-negative", "dmp rollout {skill} --goal 0 0 0 --csv {work}/r.csv --tau -1", "--tau", absent=("{work}/r.csv",)),
     C("dmp-rollout-tau-not-number", "dmp rollout {skill} --goal 0 0 0 --csv {work}/r.csv --tau abc", "--tau", absent=("{work}/r.csv",)),
     C(
         "dmp-rollout-tau-absurd", "dmp rollout {skill} --goal 0 0 0 --csv {work}/r.csv --tau 1e9", "--tau", absent=("{work}/r.csv",),
-        bug="dmp_cmd.py/CartesianDMP.rollout: no upper bound on --tau: 1e9 s tries to allocate 2 TiB "
-        "(numpy _ArrayMemoryError traceback, exit 1); a smaller huge tau would run out of memory slowly",
     ),
     C("dmp-rollout-csv-folder-missing", "dmp rollout {skill} --goal 0 0 0 --csv {missing}/r.csv", "does not exist"),
     # ---------------------------------------------------------------- collect

@@ -17,6 +17,11 @@ from insertkit.learning.demonstration import Demonstration, load_demonstrations
 
 __all__ = ["fit_skill"]
 
+# Sanity bounds for command-line input: no arm reaches farther than this (m), and a
+# rollout longer than this (s) is a typo that would allocate huge arrays.
+MAX_REACH_M = 5.0
+MAX_TAU_S = 600.0
+
 dmp_app = typer.Typer(help="Dynamic movement primitives: fit a skill, roll it out to a new goal.", no_args_is_help=True)
 app.add_typer(dmp_app, name="dmp")
 
@@ -70,8 +75,11 @@ def rollout(
     get_config(config)  # validates --config like every command; the skill carries its own parameters
     check_output_paths(csv, plot)
     dmp = CartesianDMP.load(skill)
-    if tau is not None and not (np.isfinite(tau) and tau > 0):
-        raise DataError(f"--tau must be a positive number of seconds (got {tau})")
+    if tau is not None and not (np.isfinite(tau) and 0 < tau <= MAX_TAU_S):
+        raise DataError(f"--tau must be in (0, {MAX_TAU_S:g}] seconds (got {tau})")
+    for name, point in (("--goal", goal), ("--start", start)):
+        if point is not None and not all(np.isfinite(v) and abs(v) <= MAX_REACH_M for v in point):
+            raise DataError(f"{name} must be finite and within +-{MAX_REACH_M:g} m of the robot base (got {tuple(point)})")
     t, pos, _ = dmp.rollout(start, goal, tau=tau)
     Demonstration(t=t, positions=pos, source="rollout").to_csv(csv)
     g = np.asarray(goal, dtype=float)
