@@ -78,8 +78,9 @@ def rollout(
     if tau is not None and not (np.isfinite(tau) and 0 < tau <= MAX_TAU_S):
         raise DataError(f"--tau must be in (0, {MAX_TAU_S:g}] seconds (got {tau})")
     for name, point in (("--goal", goal), ("--start", start)):
-        if point is not None and not all(np.isfinite(v) and abs(v) <= MAX_REACH_M for v in point):
-            raise DataError(f"{name} must be finite and within +-{MAX_REACH_M:g} m of the robot base (got {tuple(point)})")
+        # (a non-finite coordinate gets the DMP's own message)
+        if point is not None and any(np.isfinite(v) and abs(v) > MAX_REACH_M for v in point):
+            raise DataError(f"{name} must be within +-{MAX_REACH_M:g} m of the robot base (got {tuple(point)})")
     t, pos, _ = dmp.rollout(start, goal, tau=tau)
     Demonstration(t=t, positions=pos, source="rollout").to_csv(csv)
     g = np.asarray(goal, dtype=float)
