@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import numpy as np
 import typer
@@ -11,9 +11,11 @@ import typer
 from insertkit.cli._app import ConfigOption, app, get_config, user_errors
 from insertkit.cli.demo_cmd import check_output_paths, plot_trajectories
 from insertkit.config import Config
-from insertkit.control.dmp import CartesianDMP
 from insertkit.errors import DataError
 from insertkit.learning.demonstration import Demonstration, load_demonstrations
+
+if TYPE_CHECKING:
+    from insertkit.control.dmp import CartesianDMP
 
 __all__ = ["fit_skill"]
 
@@ -31,6 +33,8 @@ Point = tuple[float, float, float]
 def fit_skill(demos: list[Demonstration], config: Config, *, n_basis: int | None = None) -> CartesianDMP:
     """A :class:`CartesianDMP` with the ``[dmp]`` parameters (``n_basis`` overrides) fitted to ``demos``."""
     overrides = {} if n_basis is None else {"n_basis": n_basis}
+    from insertkit.control.dmp import CartesianDMP  # lazy: scipy.linalg costs every command's start-up
+
     return CartesianDMP.from_config(config.dmp, **overrides).fit(demos)
 
 
@@ -74,6 +78,8 @@ def rollout(
     """Integrate the skill at the control rate from START to GOAL (metres, SI)."""
     get_config(config)  # validates --config like every command; the skill carries its own parameters
     check_output_paths(csv, plot)
+    from insertkit.control.dmp import CartesianDMP
+
     dmp = CartesianDMP.load(skill)
     if tau is not None and not (np.isfinite(tau) and 0 < tau <= MAX_TAU_S):
         raise DataError(f"--tau must be in (0, {MAX_TAU_S:g}] seconds (got {tau})")
