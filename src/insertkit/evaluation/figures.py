@@ -1,7 +1,8 @@
 """Figures of attempts: the wrench against time (the paper's Fig. 3) and insertion traces.
 
-All functions write a PNG with matplotlib's Agg backend (no display needed) and
-return the path. Forces are plotted in N, moments in mN*m, positions in mm.
+All functions write a PNG through matplotlib's object-oriented API (a ``Figure``
+with its own Agg canvas: no display needed, and the caller's pyplot backend and
+state are left alone) and return the path. Forces are plotted in N, moments in mN*m, positions in mm.
 """
 
 from __future__ import annotations
@@ -9,12 +10,9 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from numpy.typing import NDArray  # noqa: E402
+import numpy as np
+from matplotlib.figure import Figure
+from numpy.typing import NDArray
 
 __all__ = ["plot_insertion_traces", "plot_wrench_traces"]
 
@@ -37,7 +35,8 @@ def plot_wrench_traces(
         predicted_force_n: draws the GAC's steady force v*T*(1-gamma)/K_a on the Fz panel.
         force_limit_n: draws the hard force limit on the Fz panel.
     """
-    fig, axes = plt.subplots(2, 3, figsize=(12, 6), sharex=True)
+    fig = Figure(figsize=(12, 6))
+    axes = fig.subplots(2, 3, sharex=True)
     for label, (t, w) in traces.items():
         w = np.asarray(w, dtype=float)
         for j, ax in enumerate(axes.flat):
@@ -71,7 +70,8 @@ def plot_insertion_traces(
         runs: each with "attempt_xy" ((K, 2) tip positions of the attempts relative to the
             hole, m) and "success" (bool).
     """
-    fig, ax = plt.subplots(figsize=(6, 6))
+    fig = Figure(figsize=(6, 6))
+    ax = fig.subplots()
     th = np.linspace(0, 2 * np.pi, 200)
     ax.plot(hole_radius_m * 1e3 * np.cos(th), hole_radius_m * 1e3 * np.sin(th), "k-", lw=1.2, label="hole")
     clr = hole_radius_m - peg_radius_m
@@ -91,11 +91,10 @@ def plot_insertion_traces(
     return _save(fig, path)
 
 
-def _save(fig: plt.Figure, path: str | Path) -> Path:
+def _save(fig: Figure, path: str | Path) -> Path:
     """Lay out, write the PNG (creating its folder) and free the figure."""
     fig.tight_layout()
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=110)
-    plt.close(fig)
     return out

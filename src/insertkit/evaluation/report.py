@@ -222,14 +222,12 @@ def _json_default(o: Any) -> Any:
 
 def _plot_dmp(skill: Any, demo: Any, config: Config, path: Path) -> None:
     """Demonstration and a rollout to a goal 3 cm away, per axis."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
 
     goal = np.asarray(skill.goal_) + np.array([0.03, -0.02, 0.0])
     t, pos, _ = skill.rollout(demo.start, goal)
-    fig, axes = plt.subplots(3, 1, figsize=(7, 6), sharex=True)
+    fig = Figure(figsize=(7, 6))
+    axes = fig.subplots(3, 1, sharex=True)
     for j, ax in enumerate(axes):
         ax.plot(demo.t, demo.positions[:, j] * 1e3, label="demonstration")
         ax.plot(t, pos[:, j] * 1e3, "--", label="DMP to a new goal (+30, -20 mm)")
@@ -239,7 +237,6 @@ def _plot_dmp(skill: Any, demo: Any, config: Config, path: Path) -> None:
     axes[-1].set_xlabel("time [s]")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def _model_report(data: Any, config: Config, out: Path, seed: int) -> dict[str, Any]:
