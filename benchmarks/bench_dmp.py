@@ -27,6 +27,11 @@ import numpy as np  # noqa: E402
 from insertkit.config import Config  # noqa: E402
 from insertkit.control.dmp import CartesianDMP  # noqa: E402
 from insertkit.learning.demonstration import Demonstration, teacher_plan  # noqa: E402
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # _machine.py beside this script
+from _machine import cpu_name  # noqa: E402
 
 DT = 1 / 280
 
@@ -41,17 +46,6 @@ def thirty_second_demo() -> Demonstration:
     pos = np.vstack([cfg.demo.start_position_m, plan])[:n]
     pos = np.vstack([pos, np.repeat(pos[-1:], n - len(pos), axis=0)])
     return Demonstration(np.arange(n) * DT, pos, source="bench")
-
-
-def cpu_name() -> str:
-    try:
-        with open("/proc/cpuinfo", encoding="utf-8") as fh:
-            for line in fh:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown CPU"
 
 
 def median_ms(fn, repeats: int) -> float:  # noqa: ANN001

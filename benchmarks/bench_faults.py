@@ -83,6 +83,9 @@ from insertkit.config import Config, FaultConfig  # noqa: E402
 from insertkit.evaluation.protocols import run_protocol, run_trial, wilson_interval  # noqa: E402
 from insertkit.robot import Health, Robot, RobotState  # noqa: E402
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # _machine.py beside this script
+from _machine import cpu_name  # noqa: E402
+
 PROTOCOL = "error-added"
 CONTROLLER = "lfd+sl"
 ROOT = Path(__file__).resolve().parent.parent
@@ -666,17 +669,6 @@ def loaded_sources() -> set[str]:
 
 
 # --------------------------------------------------------------------------- main
-
-
-def cpu_name() -> str:
-    try:
-        with open("/proc/cpuinfo", encoding="utf-8") as fh:
-            for line in fh:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown CPU"
 
 
 def git_rev() -> str:
