@@ -71,7 +71,7 @@ def _descend(robot: Ur5eRobot, hole, offset, seconds=4.0):
     target = np.asarray(hole) + np.asarray(offset)
     robot.reset([target[0], target[1], CFG.descent.hover_height_m], hole_xy=hole)
     robot.tare()
-    return run_descent(robot, CFG, target_xy=target, stop_on_steady=False, max_duration_s=seconds)
+    return run_descent(robot, CFG, target_xy=target, stop_on_steady=False, max_duration_s=seconds, hole_xy_m=hole)
 
 
 @pytest.mark.parametrize(("hole", "offset"), [((0.0, 0.0), (0.006, 0.0)), ((0.05, -0.04), (0.0, 0.008))])

@@ -132,8 +132,9 @@ def test_touchdown_peak_stays_under_the_limits_on_the_whole_face(speed):
 
 def test_without_the_slow_zone_the_impact_peak_is_missed_by_the_tick_reading():
     """The reason the peak is tested per substep: at 10 mm/s without the slow zone the true
-    force peaks far above what any tick's sensor reading shows."""
-    cfg = Config().with_updates(descent={"touchdown_force_n": None})
+    force peaks far above what any tick's sensor reading shows (the aim is 20 mm off: a clear zone
+    that reaches it, so that its free part is not capped by the obstacle guard)."""
+    cfg = Config().with_updates(descent={"touchdown_force_n": None}, safety={"clear_radius_m": 0.03})
     peak, res = _peak_descent(cfg, (-0.00237, 0.01989), seed=0)
     assert peak > 25.0 and peak > 1.5 * res.max_force_n
 

@@ -266,7 +266,7 @@ class _Oracle:
         return d, np.full(2, 3e-4), (d > 0).astype(float)
 
 
-def _unsupervised_move(robot, target, config, *, speed_m_s=None, settle_s=0.1, start=None, supervisor=None):  # noqa: ANN001, ANN202
+def _unsupervised_move(robot, target, config, *, speed_m_s=None, settle_s=0.1, start=None, supervisor=None, clear_zone=None):  # noqa: ANN001, ANN202
     """The loop's moves before issue 13: commands only (descent.move_to), never the wrench."""
     descent.move_to(robot, target, speed_m_s=speed_m_s, settle_s=settle_s, start=start)
     return MoveResult(True, "done", "", 0.0, robot.read().position.copy(), 0)
@@ -299,15 +299,21 @@ def test_the_loop_without_obstacles_is_unchanged_by_the_supervision(strategy: st
 
 
 def test_the_contact_safe_speed_changes_only_the_loops_move_times() -> None:
-    # the lateral moves at retract height (4 mm) are in the guarded zone: slower, the same aims,
-    # reasons and outcome (the readings differ by the sensor noise of the extra ticks only)
-    def run(cap: float | None):  # noqa: ANN202
-        cfg = CFG.with_updates(insertion={"max_attempts": 4}, safety={"contact_safe_speed_m_s": cap})
+    # in a cluttered cell (no clear zone) the lateral moves at retract height (4 mm) are in the
+    # guarded zone: slower, the same aims, reasons and outcome (the readings differ by the sensor
+    # noise of the extra ticks only); inside the default clear zone they run at their own speed
+    def run(cap: float | None, clear_radius_m: float = 0.0):  # noqa: ANN202
+        cfg = CFG.with_updates(
+            insertion={"max_attempts": 4}, safety={"contact_safe_speed_m_s": cap, "clear_radius_m": clear_radius_m}
+        )
         robot = MujocoRobot(cfg, seed=3)
         robot.reset(cfg.demo.start_position_m)
         return insert(robot, cfg, goal_estimate=[0.006, -0.004, -0.005], model=_Oracle(robot), controller="lfd+sl")
 
     fast, slow = run(None), run(CFG.safety.contact_safe_speed_m_s)
+    clear = run(CFG.safety.contact_safe_speed_m_s, CFG.safety.clear_radius_m)
+    assert [a.aim_xy_m for a in clear.attempts] == [a.aim_xy_m for a in fast.attempts]
+    assert clear.phases_s["lateral_move"] == pytest.approx(fast.phases_s["lateral_move"], abs=1e-9)
     assert slow.reason == fast.reason and slow.n_attempts == fast.n_attempts >= 3
     assert [a.aim_xy_m for a in slow.attempts] == [a.aim_xy_m for a in fast.attempts]
     assert [a.reason for a in slow.attempts] == [a.reason for a in fast.attempts]
@@ -337,7 +343,9 @@ def boxed_arm() -> Ur5eRobot:
 
 @pytest.mark.parametrize("strategy", ["sign", "regression"])
 def test_the_loops_lateral_move_into_an_obstacle_stops_retracts_and_reports(strategy: str, boxed_arm: Ur5eRobot) -> None:
-    cfg = CFG.with_updates(insertion={"strategy": strategy, "step_m": 0.004})
+    # the box is 12 mm from the estimate, inside the default clear zone: a cell with such clutter
+    # declares none (safety.clear_radius_m = 0), and every move near the plate is capped
+    cfg = CFG.with_updates(insertion={"strategy": strategy, "step_m": 0.004}, safety={"clear_radius_m": 0.0})
     arm = boxed_arm
     arm.reset((0.006, 0.0, cfg.descent.hover_height_m))
     arm.track_substep_peak()

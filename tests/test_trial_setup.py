@@ -43,7 +43,7 @@ def test_supervised_approach_tares_first_and_moves_only_under_the_supervisor() -
     np.testing.assert_allclose(sim.tip_position, target, atol=2e-4)
     # the quicker route: 38 mm away at 10 mm, crossing low in the guarded zone (4 mm/s) beats the
     # lift to the safe height and the 26 mm down through it at 2 mm/s
-    lift, targets = SupervisedApproach.route(CFG, (0.03, 0.02, 0.01), target)
+    lift, targets = SupervisedApproach().route(CFG, (0.03, 0.02, 0.01), target)
     assert lift == pytest.approx(0.01) and len(targets) == 2
     tops = [m.final_position[2] for m in ready.moves]
     assert tops[0] == pytest.approx(0.01, abs=3e-4) and tops[1] == pytest.approx(0.01, abs=3e-4)

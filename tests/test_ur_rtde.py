@@ -302,8 +302,9 @@ def test_collect_and_evaluate_on_the_stand_in_arm(simulated_ur, pipeline, tmp_pa
     cfg = Config()
     d0 = sample_misalignment(trial_rng(5, 0), cfg.exploration_radius_m, cfg.exploration.region)
     hover = np.array([d0[0], d0[1], cfg.descent.hover_height_m])
-    way = SupervisedApproach().place_duration_s(cfg, (0.02, -0.01, 0.05), hover)
-    way -= SupervisedApproach().place_duration_s(cfg, hover, hover)
+    setup = SupervisedApproach(cfg.exploration.transfer_speed_m_s)  # the exploration's moves between trials
+    way = setup.place_duration_s(cfg, (0.02, -0.01, 0.05), hover)
+    way -= setup.place_duration_s(cfg, hover, hover)
     assert counted == pytest.approx(spent - way, abs=0.25)
     assert simulated_ur.connections >= 2 * 2  # each trial connected (control + receive) and closed
     out = tmp_path / "e.json"

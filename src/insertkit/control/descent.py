@@ -29,6 +29,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from insertkit.config import Config
+from insertkit.control.clear_zone import ClearZone
 from insertkit.control.controllers import DescentController, make_descent_controller
 from insertkit.control.early_reading import EarlyReader, SupportDetector, make_wrench_reader
 from insertkit.control.noise import NoiseEstimator
@@ -423,7 +424,9 @@ def run_descent(
             estimate), the centre of the plate for the depth test's "over the plate" check
             (:meth:`GeometryConfig.over_plate`); default the nominal ``geometry.hole_xy_m``. A
             moved hole (the moving-hole protocol) moves its plate: the nominal centre would call
-            a peg in a hole 6 cm away "off the plate".
+            a peg in a hole 6 cm away "off the plate". It is also the centre of the clear zone
+            (``safety.clear_radius_m``, :mod:`insertkit.control.clear_zone`): a straight descent
+            aimed outside it runs its free part no faster than ``safety.contact_safe_speed_m_s``.
     """
     period = robot.control_period_s
     plate_centre = None if hole_xy_m is None else _xy(hole_xy_m)
@@ -484,6 +487,12 @@ def run_descent(
     st0 = robot.read()
     start = st0.commanded_position.copy()
     z_slow, v_free = approach_plan(config, z_start_m=float(start[2]), surface_z_m=surface_z_m)
+    v_cap = config.safety.contact_safe_speed_m_s
+    aim_xy = start[:2] if target_xy is None else np.asarray(target_xy, dtype=float).reshape(2)
+    if reference is None and v_cap is not None and not ClearZone.about(config, hole_xy_m).contains_xy(aim_xy):
+        # outside the clear disc about the hole estimate an obstacle may stand above the plate: the
+        # free part runs at the obstacle guard's speed (control/clear_zone.py, control/motion.py)
+        v_free = min(v_free, v_cap)
     step_free = v_free * period
     if reference is not None:
         ref = limit_descent_speed(

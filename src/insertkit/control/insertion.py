@@ -41,6 +41,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from insertkit.config import Config
 from insertkit.control.attempt import AttemptLog
+from insertkit.control.clear_zone import ClearZone
 from insertkit.control.descent import DescentResult, free_space_drift, run_descent
 from insertkit.control.insertion_result import InsertionResult, PhaseClock
 from insertkit.control.local_search import LocalFinish, finish_insertion, make_finish
@@ -119,6 +120,7 @@ def insert(
     goal = np.asarray(goal_estimate, dtype=float).reshape(3)
     first_aim = goal[:2].copy()
     aim = first_aim.copy()
+    zone = ClearZone.about(config, first_aim)  # nothing but the plate about the estimate: moves there run uncapped
     clock = PhaseClock(robot)
     result = InsertionResult(success=False, reason=Reason.MAX_ATTEMPTS)
     rule = make_strategy(config) if strategy is None else strategy
@@ -144,7 +146,8 @@ def insert(
             res = run_descent(robot, config, reference=ref, supervisor=sup, hole_xy_m=first_aim)
         else:
             if k == 0:  # supervised (issue 13): an obstacle on the way to hover stops the trial
-                mv = move_to(robot, [aim[0], aim[1], dc.hover_height_m], config, speed_m_s=dc.move_speed_m_s)
+                mv = move_to(robot, [aim[0], aim[1], dc.hover_height_m], config, speed_m_s=dc.move_speed_m_s,
+                             clear_zone=zone)
                 result.max_force_n = max(result.max_force_n, mv.max_force_n)
                 if not mv.completed:
                     clock.mark(before)
@@ -240,7 +243,7 @@ def insert(
                 break
         mv = move_to(
             robot, [aim[0], aim[1], motion.retract_height_m], config, speed_m_s=motion.move_speed_m_s,
-            settle_s=motion.settle_s, supervisor=sup if motion.supervised else None,
+            settle_s=motion.settle_s, supervisor=sup if motion.supervised else None, clear_zone=zone,
         )  # fmt: skip
         clock.mark("lateral_move")
         result.max_force_n = max(result.max_force_n, mv.max_force_n)

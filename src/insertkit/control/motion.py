@@ -34,7 +34,8 @@ vertically). So the part of a move that may meet a surface, below :func:`guard_h
 (``robot.safe_height_m`` above the expected plate), runs with its reference no faster than
 ``safety.contact_safe_speed_m_s`` (2 mm/s: a spike of ~23 N, under the 24 N soft limit; the
 supervisor's stop bounds the push after it); see :func:`plan_move`. Moves above the zone, and
-vertical retracts, keep their speed.
+vertical retracts, keep their speed; so do moves inside the clear zone about the hole estimate
+(``safety.clear_radius_m``, :mod:`insertkit.control.clear_zone`), which holds nothing but the plate.
 
 Above the guarded zone, or with ``safety.contact_safe_speed_m_s = None``, the moves here command
 exactly the poses of :mod:`insertkit.control.descent`'s moves (same tick count, same minimum-jerk
@@ -58,6 +59,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from insertkit.config import Config
+from insertkit.control.clear_zone import ClearZone
 from insertkit.control.descent import expected_surface_z_m
 from insertkit.control.descent import retract as command_only_retract
 from insertkit.control.safety import SafetySupervisor
@@ -138,7 +140,13 @@ def guard_height_m(config: Config) -> float:
 
 
 def plan_move(
-    p0: ArrayLike, goal: ArrayLike, config: Config, *, speed_m_s: float, period_s: float
+    p0: ArrayLike,
+    goal: ArrayLike,
+    config: Config,
+    *,
+    speed_m_s: float,
+    period_s: float,
+    clear_zone: ClearZone | None = None,
 ) -> list[tuple[NDArray[np.float64], NDArray[np.float64], int, Profile]]:
     """The pieces ``(start (3,), end (3,), ticks, profile)`` of a straight move from ``p0`` to ``goal`` (m).
 
@@ -165,6 +173,11 @@ def plan_move(
     where c ~ 5.6 kN per m/s: 4 mm/s predicts 22 N (measured 17.5 N with the 12 N stop).
     A vertical rise (a retract) is not capped: the tip leads away from
     the plate and the peg's own shaft fills the column above it. Pieces meet at rest.
+
+    Inside ``clear_zone`` (:class:`~insertkit.control.clear_zone.ClearZone`, the disc about the hole
+    estimate that holds nothing but the plate; None: no such disc) a line that does not descend can
+    meet nothing and is one free piece. A descending one stays capped: the plate's own height is
+    known only to its tolerance, and a misplaced plate is met first from above.
     """
     a = np.asarray(p0, dtype=float).reshape(3)
     b = np.asarray(goal, dtype=float).reshape(3)
@@ -184,6 +197,8 @@ def plan_move(
         v_c = max(v_c, lateral_cap)  # a horizontal move strikes with a horizontal normal: the lighter axes
     if v_c is None or _MIN_JERK_PEAK * v <= v_c or dist == 0 or rising_vertical:
         return [free(a, b)]
+    if clear_zone is not None and d[2] >= 0 and clear_zone.contains_segment(a, b):
+        return [free(a, b)]  # level or rising over a plate that holds nothing: it can meet nothing
     z_g = guard_height_m(config) - _MIN_PIECE_M  # a move at the safe height (round-off below it) is not guarded
     # the guarded interval [s_lo, s_hi] of the line a + s d (z below z_g)
     if d[2] == 0:
@@ -209,12 +224,19 @@ def plan_move(
 
 
 def move_ticks(
-    p0: ArrayLike, goal: ArrayLike, config: Config, *, speed_m_s: float, period_s: float, settle_s: float = 0.1
+    p0: ArrayLike,
+    goal: ArrayLike,
+    config: Config,
+    *,
+    speed_m_s: float,
+    period_s: float,
+    settle_s: float = 0.1,
+    clear_zone: ClearZone | None = None,
 ) -> int:
     """Control ticks that :func:`move_to` from ``p0`` (3,) to ``goal`` (3,) (m) takes when nothing stops
-    it: the pieces of :func:`plan_move` plus ``settle_s`` of hold (the robot time of a planned move,
-    guarded speeds included, is this times the control period)."""
-    pieces = plan_move(p0, goal, config, speed_m_s=speed_m_s, period_s=period_s)
+    it: the pieces of :func:`plan_move` (with its ``clear_zone``) plus ``settle_s`` of hold (the robot
+    time of a planned move, guarded speeds included, is this times the control period)."""
+    pieces = plan_move(p0, goal, config, speed_m_s=speed_m_s, period_s=period_s, clear_zone=clear_zone)
     return sum(n for _, _, n, _ in pieces) + int(round(settle_s / period_s))
 
 
@@ -227,6 +249,7 @@ def move_to(
     settle_s: float = 0.1,
     start: ArrayLike | None = None,
     supervisor: SafetySupervisor | None = None,
+    clear_zone: ClearZone | None = None,
 ) -> MoveResult:
     """Supervised straight-line move of the TCP to ``target`` (3,) with a minimum-jerk profile.
 
@@ -244,6 +267,8 @@ def move_to(
         start: (3,) start of the line (default: the current command).
         supervisor: the supervisor to use (a fresh one from ``config`` by default, whose limits
             start at the move's initial load and follow it down: see the module docstring).
+        clear_zone: the disc about the hole estimate that holds nothing but the plate, where the
+            line is not capped (:func:`plan_move`); None: capped wherever it is in the guarded zone.
 
     Returns:
         The :class:`MoveResult`; on a fault the robot has been stopped (``robot.stop()``).
@@ -262,7 +287,7 @@ def move_to(
     goal = np.asarray(target, dtype=float).reshape(3)
     p0 = np.asarray(robot.read().commanded_position if start is None else start, dtype=float).reshape(3)
     period = robot.control_period_s
-    pieces = plan_move(p0, goal, config, speed_m_s=speed, period_s=period)
+    pieces = plan_move(p0, goal, config, speed_m_s=speed, period_s=period, clear_zone=clear_zone)
     n_settle = int(round(settle_s / period))
     schedule = [(a, b, n, prof, k) for a, b, n, prof in pieces for k in range(1, n + 1)]
     last = pieces[-1]

@@ -11,8 +11,12 @@ reference descends at v), its x, y follow an Archimedean spiral about the refere
     r(theta) = b theta,   b = pitch / (2 pi),   dtheta/dt = u / sqrt(r^2 + b^2)
 
 (u = ``spiral.speed_m_s``, the speed along the path), until r reaches ``spiral.max_radius_m``,
-where it holds. The spiral advances only while Fz shows the peg pressing on the plate and the
-lateral force stays below twice the sliding friction (the peg is not caught on an edge); when
+where it holds. Beyond ``safety.clear_radius_m`` (the disc about the estimate that holds nothing
+but the plate, :mod:`insertkit.control.clear_zone`) an obstacle may stand on the plate, and a
+slide that meets one strikes it like a free-space move (28-59 N true at 10 mm/s on the simulated
+UR5e): there u is at most ``safety.contact_safe_speed_m_s`` (2 mm/s: 10.5-20.5 N, tests/test_slide.py).
+The spiral advances only while Fz shows the peg pressing on the plate and the lateral force
+stays below twice the sliding friction (the peg is not caught on an edge); when
 Fz first vanishes the peg is dropping into the hole, and the offset is held from then on, so
 the peg goes straight down instead of being dragged into the hole wall.
 
@@ -83,6 +87,9 @@ class SpiralController:
         self.pitch_m = spiral_pitch_m(config)
         self.b = self.pitch_m / (2.0 * math.pi)
         self.speed_m_s = sc.speed_m_s
+        cap = config.safety.contact_safe_speed_m_s
+        self.outer_speed_m_s = sc.speed_m_s if cap is None else min(sc.speed_m_s, cap)  # beyond the clear disc
+        self.clear_radius_m = config.safety.clear_radius_m
         self.max_radius_m = sc.max_radius_m
         self.min_contact_force_n = config.steady_state.min_contact_force_n
         # A lateral force well above sliding friction on the plate (mu F, 2.4 N at mu 0.3 and
@@ -138,6 +145,7 @@ class SpiralController:
                 self.dropped = True
             if self.theta < self.theta_max and not self.dropped and math.hypot(f[0], f[1]) <= self.max_lateral_force_n:
                 r = self.b * self.theta
-                self.theta = min(self.theta_max, self.theta + self.speed_m_s * self.period_s / math.hypot(r, self.b))
+                u = self.speed_m_s if r <= self.clear_radius_m else self.outer_speed_m_s
+                self.theta = min(self.theta_max, self.theta + u * self.period_s / math.hypot(r, self.b))
             cmd[:2] += self.offset()
         return cmd

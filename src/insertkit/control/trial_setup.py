@@ -30,6 +30,7 @@ Positions: TCP (peg tip) in the robot base frame, z up, plate top at z = 0 (m).
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
@@ -37,6 +38,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from insertkit.config import Config
+from insertkit.control.clear_zone import ClearZone
 from insertkit.control.motion import MoveResult, move_ticks, move_to, retract
 from insertkit.errors import ConfigError
 from insertkit.robot import Robot, SimRobot
@@ -139,16 +141,33 @@ class SupervisedApproach(TrialSetup):
     (:func:`insertkit.control.motion.plan_move`): *high*, lift to ``robot.safe_height_m`` above the
     plate, cross above the guarded zone and come down through it at ``safety.contact_safe_speed_m_s``;
     *low*, lift to the target's height and cross at it (in the guarded zone: at
-    ``safety.contact_safe_lateral_speed_m_s``). A rise is never capped. For the exploration's aims
+    ``safety.contact_safe_lateral_speed_m_s``, except inside the clear zone about the hole,
+    ``safety.clear_radius_m``, where nothing but the plate stands). A rise is never capped. For the exploration's aims
     (within R of each other, 4 mm above the plate) the low route costs ~3 s where the high one cost
     ~15 s (26 mm down at 2 mm/s); for a target far away the high one wins. :meth:`finish` lifts to
     ``descent.hover_height_m`` (off the plate, out of the hole) so that the next route may stay low.
+
+    Args:
+        speed_m_s: mean speed (m/s) of the route's moves and of the lift in :meth:`finish`; None:
+            ``descent.move_speed_m_s`` and ``descent.retract_speed_m_s`` (the exploration passes its
+            ``exploration.transfer_speed_m_s``, the move between trials). The obstacle guard caps
+            the moves near the plate outside the clear zone whatever this is.
     """
 
     moves_hole = False
 
-    @staticmethod
-    def route(config: Config, start: ArrayLike, tip_position: ArrayLike) -> tuple[float, list[NDArray[np.float64]]]:
+    def __init__(self, speed_m_s: float | None = None) -> None:
+        if speed_m_s is not None and not (speed_m_s > 0 and math.isfinite(speed_m_s)):
+            raise ValueError(f"speed_m_s must be a positive finite number (got {speed_m_s})")
+        self.speed_m_s = speed_m_s
+
+    def _speeds(self, config: Config) -> tuple[float, float]:
+        """(route speed, finish lift speed), m/s."""
+        if self.speed_m_s is not None:
+            return self.speed_m_s, self.speed_m_s
+        return config.descent.move_speed_m_s, config.descent.retract_speed_m_s
+
+    def route(self, config: Config, start: ArrayLike, tip_position: ArrayLike) -> tuple[float, list[NDArray[np.float64]]]:
         """The quicker route from ``start`` (3,) (x, y of the command, z of the tip, m) to ``tip_position``
         (3,): ``(lift height (m), the targets of the moves after the lift)``."""
         a = np.asarray(start, dtype=float).reshape(3)
@@ -157,7 +176,7 @@ class SupervisedApproach(TrialSetup):
         for lift in (max(config.robot.safe_height_m, float(a[2]), float(tip[2])), max(float(a[2]), float(tip[2]))):
             over = np.array([tip[0], tip[1], lift])
             targets = [over] if np.allclose(over, tip, rtol=0.0, atol=1e-9) else [over, tip]
-            ticks = _route_ticks(config, a, lift, targets)
+            ticks = _route_ticks(config, a, lift, targets, self._speeds(config)[0])
             if best is None or ticks < best[0]:
                 best = (ticks, lift, targets)
         assert best is not None
@@ -172,14 +191,14 @@ class SupervisedApproach(TrialSetup):
         a = np.asarray(start, dtype=float).reshape(3)
         lift, targets = self.route(config, a, tip_position)
         hold = max(hold_ticks, config.sensor.tare_samples)
-        return (_route_ticks(config, a, lift, targets) + 1 + hold) * period
+        return (_route_ticks(config, a, lift, targets, self._speeds(config)[0]) + 1 + hold) * period
 
     def finish_duration_s(self, config: Config, end: ArrayLike) -> float:
         """Robot time (s) of :meth:`finish` from the trial's end ``end`` (3,) (m)."""
         a = np.asarray(end, dtype=float).reshape(3)
         up = np.array([a[0], a[1], max(config.descent.hover_height_m, float(a[2]))])
         period = config.robot.control_period_s
-        return move_ticks(a, up, config, speed_m_s=config.descent.retract_speed_m_s, period_s=period) * period
+        return move_ticks(a, up, config, speed_m_s=self._speeds(config)[1], period_s=period) * period
 
     def place(
         self,
@@ -194,17 +213,19 @@ class SupervisedApproach(TrialSetup):
         del tare  # a real arm is always tared before and after its moves
         check_fixed_hole(config, hole_xy)
         tip = np.asarray(tip_position, dtype=float).reshape(3)
-        speed = config.descent.move_speed_m_s
+        speed = self._speeds(config)[0]
         robot.tare()  # where it stands: free space by the operator's set-up or the last finish()
         moves: list[MoveResult] = []
         st = robot.read()
         lift, targets = self.route(config, (st.commanded_position[0], st.commanded_position[1], st.position[2]), tip)
-        up = retract(robot, config, height_m=lift, speed_m_s=speed)
+        # already at the lift's height (the last finish left it there): nothing moves, so no settle
+        up = retract(robot, config, height_m=lift, speed_m_s=speed, settle_s=_lift_settle_s(st.position[2], lift))
         moves.append(up)
         if up.completed:
             robot.tare()  # lifted off the plate: free space
+            zone = ClearZone.about(config)  # a fixed hole: the nominal one (check_fixed_hole)
             for target in targets:
-                mv = move_to(robot, target, config, speed_m_s=speed)
+                mv = move_to(robot, target, config, speed_m_s=speed, clear_zone=zone)
                 moves.append(mv)
                 if not mv.completed:
                     break
@@ -221,17 +242,25 @@ class SupervisedApproach(TrialSetup):
 
     def finish(self, robot: Robot, config: Config) -> SetupResult:
         """Lift the peg vertically to ``descent.hover_height_m`` (supervised; out of the hole, off the plate)."""
-        mv = retract(robot, config, height_m=config.descent.hover_height_m)
+        mv = retract(robot, config, height_m=config.descent.hover_height_m, speed_m_s=self._speeds(config)[1])
         return SetupResult(mv.completed, "ready" if mv.completed else mv.reason, mv.detail, mv.max_force_n, (mv,))
 
 
-def _route_ticks(config: Config, start: NDArray[np.float64], lift: float, targets: list[NDArray[np.float64]]) -> int:
-    """Control ticks of a route's moves (the lift, then ``targets`` in turn) at ``descent.move_speed_m_s``."""
-    period, speed = config.robot.control_period_s, config.descent.move_speed_m_s
+def _lift_settle_s(z_m: float, lift_m: float) -> float:
+    """Settle (s) after a route's lift from tip height ``z_m`` to ``lift_m`` (m): none if it does not move."""
+    return 0.0 if lift_m <= z_m else 0.1
+
+
+def _route_ticks(
+    config: Config, start: NDArray[np.float64], lift: float, targets: list[NDArray[np.float64]], speed: float
+) -> int:
+    """Control ticks of a route's moves (the lift, then ``targets`` in turn) at ``speed`` (m/s)."""
+    period = config.robot.control_period_s
+    zone = ClearZone.about(config)
     p = np.array([start[0], start[1], max(lift, float(start[2]))])
-    ticks = move_ticks(start, p, config, speed_m_s=speed, period_s=period)
+    ticks = move_ticks(start, p, config, speed_m_s=speed, period_s=period, settle_s=_lift_settle_s(float(start[2]), lift))
     for q in targets:
-        ticks += move_ticks(p, q, config, speed_m_s=speed, period_s=period)
+        ticks += move_ticks(p, q, config, speed_m_s=speed, period_s=period, clear_zone=zone)
         p = q
     return ticks
 
@@ -250,6 +279,7 @@ def check_fixed_hole(config: Config, hole_xy: ArrayLike | None) -> None:
         )
 
 
-def trial_setup_for(robot: Robot) -> TrialSetup:
-    """:class:`SceneReset` for a :class:`~insertkit.robot.SimRobot`, :class:`SupervisedApproach` otherwise."""
-    return SceneReset() if isinstance(robot, SimRobot) else SupervisedApproach()
+def trial_setup_for(robot: Robot, *, speed_m_s: float | None = None) -> TrialSetup:
+    """:class:`SceneReset` for a :class:`~insertkit.robot.SimRobot`, :class:`SupervisedApproach` (moving at
+    ``speed_m_s``, see there) otherwise."""
+    return SceneReset() if isinstance(robot, SimRobot) else SupervisedApproach(speed_m_s)

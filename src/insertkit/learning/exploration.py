@@ -156,7 +156,8 @@ def run_exploration_trial(
     hole = np.asarray(config.geometry.hole_xy_m, dtype=float)
     aim = hole + d
     hover = np.array([aim[0], aim[1], config.descent.hover_height_m])
-    setup = trial_setup_for(robot)  # a scene reset, or supervised moves on a real arm (issue 13)
+    # a scene reset, or supervised moves on a real arm (issue 13) at the speed of a move between trials
+    setup = trial_setup_for(robot, speed_m_s=config.exploration.transfer_speed_m_s)
     try:
         tilted = bool(np.any(orientation != 0.0))
         # a labelled tilt is turned in free space at the hover pose, then held and tared there
@@ -169,7 +170,7 @@ def run_exploration_trial(
             for _ in range(config.sensor.tare_samples):  # fill the tare buffer in free space
                 robot.command(hover)
             robot.tare()
-        res = run_descent(robot, config, target_xy=aim)
+        res = run_descent(robot, config, target_xy=aim, hole_xy_m=hole)  # the clear zone's centre: the hole
         setup.finish(robot, config)  # a real arm lifts to the safe height; a simulation does nothing
     finally:
         robot.close()
@@ -259,7 +260,7 @@ def exploration_robot_time_s(path: str | Path, *, until_read: Config | None = No
     cfg = data.config
     period = cfg.robot.control_period_s
     hole = np.asarray(cfg.geometry.hole_xy_m, dtype=float)
-    setup = SupervisedApproach()
+    setup = SupervisedApproach(cfg.exploration.transfer_speed_m_s)
     recs = [read_trial(path, int(i)) for i in np.sort(data.index)]
     tour = nearest_neighbour_tour(np.asarray([r.d for r in recs], dtype=float).reshape(-1, 2))
     total, here = 0.0, None
