@@ -213,9 +213,20 @@ def test_a_slide_into_an_obstacle_stops_on_the_force_limit_under_the_hard_limit(
     assert on_plate < CFG.safety.force_limit_n and above < CFG.safety.force_limit_n
 
 
-def test_a_fast_slide_strikes_the_obstacle_over_the_hard_limit() -> None:
-    # why the slide is not faster by default: at 10 mm/s the arm's x axis meets the box at ~60 N
-    # true (the supervisor trips on the reading, after the strike)
+def test_a_fast_slide_strikes_an_obstacle_in_a_declared_clear_zone_over_the_hard_limit() -> None:
+    # what a wrong declaration costs: the default zone (the TCP within 15 mm, so the plate clear to
+    # 25 mm for this 10 mm peg) holds the box's face (23 mm from the estimate), so the slide runs at
+    # 10 mm/s, and the arm's x axis meets the box at ~60 N true (the supervisor trips on the
+    # reading, after the strike)
     res, _, on_plate, _ = _strike(SLIDE.with_updates(insertion={"slide_speed_m_s": 0.010}), 180.0)
     assert res.reason == "force_limit"  # type: ignore[attr-defined]
     assert on_plate > CFG.safety.force_limit_n
+
+
+def test_a_fast_slide_that_leaves_the_clear_zone_is_capped_under_the_hard_limit() -> None:
+    # a zone of 10 mm ends before the aim (14.5 mm from the estimate): the slide runs at the
+    # guard's 2 mm/s whatever insertion.slide_speed_m_s says
+    fast = SLIDE.with_updates(insertion={"slide_speed_m_s": 0.010}, safety={"clear_radius_m": 0.01})
+    res, _, on_plate, _ = _strike(fast, 180.0)
+    assert res.reason == "force_limit"  # type: ignore[attr-defined]
+    assert on_plate < CFG.safety.force_limit_n

@@ -33,7 +33,9 @@ adding nothing that softens it: 10.5-20.5 N at 2 mm/s, 11.6-34.2 N at 4 mm/s, 15
 10 mm/s (the arm's x axis the stiffest). So the obstacle-safe slide speed is 2 mm/s (the guard's
 ``safety.contact_safe_speed_m_s``), below the guarded hop's 4 mm/s, and the slide is not the
 one-shot's default motion (``insertion.oneshot_motion``). Spiral search's 10 mm/s in contact meets
-the same box at 28-59 N (BENCHMARKS.md).
+the same box at 28-59 N (BENCHMARKS.md). Where the path stays inside the clear zone about the
+estimate (``safety.clear_radius_m``, :mod:`insertkit.control.clear_zone`: nothing but the plate
+there) the slide runs at its own speed; a path that leaves it, at most ``safety.contact_safe_speed_m_s``.
 
 Frames: base frame, m and s; the wrench is the contact wrench on the peg in the base frame (N).
 The controller sees numbers only (no simulator).
@@ -49,6 +51,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from insertkit.config import Config
 from insertkit.control.accommodation import AccommodationController
+from insertkit.control.clear_zone import ClearZone
 from insertkit.control.descent import DescentResult, free_space_drift, run_descent
 from insertkit.control.insertion_result import PhaseClock
 from insertkit.control.motion import move_to, retract, retract_after_fault
@@ -209,6 +212,9 @@ def slide_attempt(
     """
     st = robot.read()
     start = st.commanded_position[:2].copy()
+    cap = config.safety.contact_safe_speed_m_s
+    if cap is not None and not ClearZone.about(config, hole_xy_m).contains_segment(start, aim_xy):
+        speed_m_s = min(speed_m_s, cap)  # beyond the clear zone an obstacle may stand on the plate
     ctrl = SlideController(config, start_xy=start, aim_xy=aim_xy, speed_m_s=speed_m_s)
     path_s = slide_duration_s(ctrl.length_m, speed_m_s) if ctrl.length_m > 0 else 0.0
     res = run_descent(
