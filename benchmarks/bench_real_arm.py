@@ -72,7 +72,7 @@ class _WrongWay:
         return np.array([-0.004, 0.0]), np.full(2, 1e-4), np.array([0.0, 0.5])
 
 
-def _old_move(robot, target, config, *, speed_m_s=None, settle_s=0.1, start=None, supervisor=None):  # noqa: ANN001, ANN202
+def _old_move(robot, target, config, *, speed_m_s=None, settle_s=0.1, start=None, supervisor=None, clear_zone=None):  # noqa: ANN001, ANN202
     descent.move_to(robot, target, speed_m_s=speed_m_s, settle_s=settle_s, start=start)
     return MoveResult(True, "done", "", 0.0, robot.read().position.copy(), 0)
 

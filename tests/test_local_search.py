@@ -51,6 +51,21 @@ def test_spiral_gives_up_at_its_radius_and_retracts() -> None:
     assert robot.tip_position[2] > 0.003  # retracted
 
 
+def test_beyond_the_clear_zone_the_spiral_slides_at_the_contact_safe_speed() -> None:
+    # the same search that misses (the hole 2 mm away), with the search inside the default zone and
+    # with a zone that ends 0.1 mm from the centre: the path beyond it runs at 2 mm/s, not 5
+    from insertkit.control.clear_zone import ClearZone
+
+    cfg = Config().with_updates(geometry=TIGHT)
+    f = SpiralFinish(pitch_m=1e-4, radius_m=4e-4)
+    fast = f.run(_robot(cfg), cfg, centre_xy=(0.002, 0.0))
+    slow = f.run(_robot(cfg), cfg, centre_xy=(0.002, 0.0), clear_zone=ClearZone((0.002, 0.0), 1e-4))
+    assert fast.reason == slow.reason == "radius"
+    cap = cfg.safety.contact_safe_speed_m_s
+    assert cap is not None
+    assert slow.duration_s - fast.duration_s > 0.8 * f.path_duration_s() * (f.speed_m_s / cap - 1.0)
+
+
 # --- the finish in the insertion loop (issue 11 point 6) ---------------------------------------
 
 import numpy as np  # noqa: E402
@@ -150,7 +165,7 @@ class _Misses(NoFinish):
 
         return SearchPlan((float(next_aim_xy[0]), float(next_aim_xy[1])), 1e-3)
 
-    def run(self, robot, config, *, centre_xy, supervisor=None, radius_m=None):  # type: ignore[no-untyped-def]
+    def run(self, robot, config, *, centre_xy, supervisor=None, radius_m=None, clear_zone=None):  # type: ignore[no-untyped-def]
         from insertkit.control.local_search import FinishResult
 
         self.calls += 1

@@ -239,7 +239,9 @@ def insert(
             result.reason = Reason.DIVERGED
             break
         if finish_at is not None:  # it ends the insertion unless it missed: then the loop steps on
-            if finish_insertion(finisher, robot, config, plan=finish_at, supervisor=sup, clock=clock, result=result) or last:
+            if finish_insertion(
+                finisher, robot, config, plan=finish_at, supervisor=sup, clock=clock, result=result, clear_zone=zone
+            ) or last:
                 break
         mv = move_to(
             robot, [aim[0], aim[1], motion.retract_height_m], config, speed_m_s=motion.move_speed_m_s,

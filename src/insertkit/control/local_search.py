@@ -45,6 +45,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from insertkit.config import Config
 from insertkit.control.attempt import AttemptLog
+from insertkit.control.clear_zone import ClearZone
 from insertkit.control.insertion_result import InsertionResult, PhaseClock
 from insertkit.control.motion import move_to
 from insertkit.control.reorient import reorient
@@ -138,8 +139,12 @@ class LocalFinish(ABC):
         centre_xy: ArrayLike,
         supervisor: SafetySupervisor | None = None,
         radius_m: float | None = None,
+        clear_zone: ClearZone | None = None,
     ) -> FinishResult:
-        """Search around ``centre_xy`` out to ``radius_m`` from free space above the plate (tared)."""
+        """Search around ``centre_xy`` out to ``radius_m`` from free space above the plate (tared).
+        ``clear_zone``: the disc about the hole estimate that holds nothing but the plate
+        (:mod:`insertkit.control.clear_zone`; None: the zone of ``safety.clear_radius_m`` about
+        ``centre_xy``); beyond it a search slides no faster than ``safety.contact_safe_speed_m_s``."""
 
 
 class NoFinish(LocalFinish):
@@ -158,6 +163,7 @@ class NoFinish(LocalFinish):
         centre_xy: ArrayLike,
         supervisor: SafetySupervisor | None = None,
         radius_m: float | None = None,
+        clear_zone: ClearZone | None = None,
     ) -> FinishResult:
         raise RuntimeError("NoFinish never searches")  # plan() is always None
 
@@ -260,6 +266,7 @@ class SpiralFinish(LocalFinish):
         centre_xy: ArrayLike,
         supervisor: SafetySupervisor | None = None,
         radius_m: float | None = None,
+        clear_zone: ClearZone | None = None,
     ) -> FinishResult:
         """Search around ``centre_xy`` (2,) (m) out to ``radius_m`` (default ``self.radius_m``):
         approach, press, spiral out; retract on failure.
@@ -268,6 +275,9 @@ class SpiralFinish(LocalFinish):
         a retract).
         """
         sup = supervisor or SafetySupervisor.from_config(config)
+        zone = ClearZone.about(config, centre_xy) if clear_zone is None else clear_zone
+        cap = config.safety.contact_safe_speed_m_s
+        outer_speed = self.speed_m_s if cap is None else min(self.speed_m_s, cap)  # beyond the clear zone
         r_end = self.radius_m if radius_m is None else radius_m
         period = robot.control_period_s
         n_max = int(self.budget_s / period)
@@ -279,7 +289,7 @@ class SpiralFinish(LocalFinish):
         st = robot.read()
         # supervised (issue 13) by its own supervisor, so that after an obstacle the retract below runs
         mv = move_to(robot, (cx, cy, max(st.position[2], config.descent.hover_height_m)), config,
-                     speed_m_s=config.descent.move_speed_m_s)  # fmt: skip
+                     speed_m_s=config.descent.move_speed_m_s, clear_zone=zone)  # fmt: skip
         f_max = mv.max_force_n
         z_cmd = robot.read().commanded_position[2]
         dz = config.accommodation.approach_speed_m_s * period
@@ -289,7 +299,10 @@ class SpiralFinish(LocalFinish):
         x, y = cx, cy
         dropping = False
         reason = "budget" if mv.completed else str(mv.reason)
-        for _ in range(n_max if mv.completed else 0):
+        # the budget counts path at self.speed_m_s: a tick at the slower outer speed costs its share
+        budget = float(n_max if mv.completed else 0)
+        while budget > 0.0:
+            budget -= 1.0
             st = robot.read()
             fault = sup.check(st)
             f = float(np.linalg.norm(st.wrench[:3]))
@@ -325,8 +338,11 @@ class SpiralFinish(LocalFinish):
                 if r > r_end:
                     reason = "radius"
                     break
-                # arc length per tick v T: d(theta) = v T / sqrt(r^2 + k^2)
-                theta += self.speed_m_s * period / math.hypot(r, k_pitch)
+                # arc length per tick v T: d(theta) = v T / sqrt(r^2 + k^2); beyond the clear zone
+                # an obstacle may stand on the plate: slide at the guard's speed there
+                u = self.speed_m_s if zone.contains_xy((x, y)) else outer_speed
+                budget += 1.0 - u / self.speed_m_s
+                theta += u * period / math.hypot(r, k_pitch)
                 r = k_pitch * theta
                 x, y = cx + r * math.cos(theta), cy + r * math.sin(theta)
             if z_contact is None:
@@ -419,11 +435,13 @@ class YawSweepFinish(LocalFinish):
         centre_xy: ArrayLike,
         supervisor: SafetySupervisor | None = None,
         radius_m: float | None = None,
+        clear_zone: ClearZone | None = None,
     ) -> FinishResult:
         t0 = robot.read().time_s
         q0 = np.asarray(robot.read().orientation, dtype=float)
         yaw0 = float(angles_of(q0)[2])
-        res = self.spiral.run(robot, config, centre_xy=centre_xy, supervisor=supervisor, radius_m=radius_m)
+        res = self.spiral.run(robot, config, centre_xy=centre_xy, supervisor=supervisor, radius_m=radius_m,
+                              clear_zone=clear_zone)  # fmt: skip
         f_max = res.max_force_n
         q_now = q0
         for yaw in sorted(self.yaws_rad, key=lambda v: abs(v - yaw0)):
@@ -438,7 +456,8 @@ class YawSweepFinish(LocalFinish):
                 res = dataclasses.replace(res, reason=str(fault))
                 break
             robot.tare()  # in free space, right before the next contact (as finish_insertion does)
-            res = self.spiral.run(robot, config, centre_xy=centre_xy, supervisor=supervisor, radius_m=radius_m)
+            res = self.spiral.run(robot, config, centre_xy=centre_xy, supervisor=supervisor, radius_m=radius_m,
+                                  clear_zone=clear_zone)  # fmt: skip
             f_max = max(f_max, res.max_force_n)
         if not res.success and res.reason in ("radius", "budget", "no_contact") and q_now is not q0:
             fault = reorient(robot, q_now, q0, supervisor=supervisor)  # back to the loop's yaw
@@ -557,6 +576,7 @@ def finish_insertion(
     supervisor: SafetySupervisor,
     clock: PhaseClock,
     result: InsertionResult,
+    clear_zone: ClearZone | None = None,
 ) -> bool:
     """Run ``finish``'s ``plan`` from free space and record it in ``result``:
     success and reason (``inserted``; a safety fault's reason; or ``max_attempts`` when the
@@ -569,7 +589,8 @@ def finish_insertion(
         ``max_attempts`` if it runs out).
     """
     robot.tare()  # in free space at retract height, right before the search's contact
-    res = finish.run(robot, config, centre_xy=plan.centre_xy, supervisor=supervisor, radius_m=plan.radius_m)
+    res = finish.run(robot, config, centre_xy=plan.centre_xy, supervisor=supervisor, radius_m=plan.radius_m,
+                     clear_zone=clear_zone)  # fmt: skip
     clock.mark("local_search")
     result.local_search = res.reason
     result.max_force_n = max(result.max_force_n, res.max_force_n)
