@@ -135,6 +135,7 @@ def test_set_overrides_are_applied_and_repeatable(capsys):
         ("robot.stifness=3", "--set robot.stifness: unknown key"),
         ("robt.gamma=3", "unknown section 'robt'"),
         ("accommodation.gamma=7", "invalid --set: accommodation.gamma"),
+        ("safety.clear_radius_m=-0.01", "invalid --set: safety.clear_radius_m"),
         ("gamma", "expected section.key=value"),
     ],
 )
