@@ -532,8 +532,9 @@ class InsertionConfig(_Section):
     oneshot_motion: Literal["hop", "slide"] = Field(
         "hop",
         description="oneshot strategy: how the peg gets to the new aim after a reading on the plate: hop: retract to "
-        "oneshot_retract_height_m, lateral move (capped near the plate by the obstacle guard, "
-        "safety.contact_safe_lateral_speed_m_s), re-approach; slide: in contact, pressed by the accommodation "
+        "oneshot_retract_height_m, lateral move (at oneshot_move_speed_m_s inside the clear zone, "
+        "safety.clear_radius_m; beyond it capped by the obstacle guard, safety.contact_safe_lateral_speed_m_s), "
+        "re-approach; slide: in contact, pressed by the accommodation "
         "controller, at slide_speed_m_s (control/slide.py; no retract, lift or free-space move)",
     )
     slide_speed_m_s: PositiveFloat = Field(
@@ -541,7 +542,8 @@ class InsertionConfig(_Section):
         description="oneshot slide: peak speed (m/s) of the in-contact slide. A slide that meets a rigid box on the "
         "plate strikes it like a free-space move (F ~ v sqrt(k m)): true substep peaks on the simulated UR5e, 4 "
         "directions, 10.5-20.5 N at 2 mm/s, up to 34 N at 4 mm/s and 63 N at 10 mm/s (tests/test_slide.py, "
-        "BENCHMARKS.md), so 2 mm/s, the guard's safety.contact_safe_speed_m_s; faster is not obstacle-safe on the arm",
+        "BENCHMARKS.md), so 2 mm/s, the guard's safety.contact_safe_speed_m_s; a faster slide is obstacle-safe only "
+        "inside a declared clear zone (safety.clear_radius_m; a path that leaves it runs at the guard's speed)",
     )
     finish: Literal["auto", "none", "spiral", "yaw_sweep", "posterior"] = Field(
         "auto",
