@@ -141,6 +141,9 @@ def main() -> None:
     args = parser.parse_args()
     paths = sorted((ROOT / "parts").glob("*.toml"))
     if args.parts:
+        unknown = sorted(set(args.parts) - {p.stem for p in paths})
+        if unknown:  # a typo (or a comma list) ran nothing before
+            parser.error(f"--parts: unknown {', '.join(unknown)}; allowed: {', '.join(p.stem for p in paths)}")
         paths = [p for p in paths if p.stem in args.parts]
     print(f"machine: {cpu_name()}; {args.explore} training + {args.heldout} held-out exploration trials, "
           f"{args.trials} error-added trials per part, seed {args.seed}, {args.workers} workers\n")
