@@ -22,7 +22,11 @@ def boxed_arm() -> Ur5eRobot:
 
 def test_the_zone_is_the_configured_disc_about_the_estimate() -> None:
     zone = ClearZone.about(CFG, (0.01, -0.02))
-    assert zone.radius_m == CFG.safety.clear_radius_m == 0.015
+    assert CFG.safety.clear_radius_m is None  # default: the loop's reach
+    assert zone.radius_m == CFG.insertion.max_divergence_m == 0.015
+    wide = CFG.with_updates(insertion={"max_divergence_m": 0.025})
+    assert ClearZone.about(wide).radius_m == 0.025  # a part whose loop reaches further (parts/round_30mm_c0.5.toml)
+    assert ClearZone.about(wide.with_updates(safety={"clear_radius_m": 0.01})).radius_m == 0.01  # a number wins
     assert zone.contains_xy((0.01 + 0.015, -0.02, 0.3))  # the boundary, any height
     assert not zone.contains_xy((0.01 + 0.0151, -0.02))
     assert ClearZone.about(CFG).centre_xy_m == tuple(CFG.geometry.hole_xy_m)  # default: the nominal hole

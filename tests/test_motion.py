@@ -302,7 +302,7 @@ def test_the_contact_safe_speed_changes_only_the_loops_move_times() -> None:
     # in a cluttered cell (no clear zone) the lateral moves at retract height (4 mm) are in the
     # guarded zone: slower, the same aims, reasons and outcome (the readings differ by the sensor
     # noise of the extra ticks only); inside the default clear zone they run at their own speed
-    def run(cap: float | None, clear_radius_m: float = 0.0):  # noqa: ANN202
+    def run(cap: float | None, clear_radius_m: float | None = 0.0):  # noqa: ANN202
         cfg = CFG.with_updates(
             insertion={"max_attempts": 4}, safety={"contact_safe_speed_m_s": cap, "clear_radius_m": clear_radius_m}
         )

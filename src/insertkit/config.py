@@ -399,15 +399,15 @@ class SafetyConfig(_Section):
         "chatters, its true peak up to 1.7x the reading (simulated UR5e); a loaded start follows its load down to "
         "this; None: the soft limit",
     )
-    clear_radius_m: NonNegFloat = Field(
-        0.015,
+    clear_radius_m: NonNegFloat | None = Field(
+        None,
         description="m: TCP radius about the hole estimate (the camera's; the nominal hole for the exploration) "
         "inside which the cell holds nothing but the plate (a disc of this radius plus the peg's half-width, "
-        "up to robot.safe_height_m): there a horizontal or rising move, and a descent down to "
-        "descent.touchdown_band_m above the plate, run at their own speeds; outside it the caps above apply "
-        "(control/clear_zone.py). 15 mm: the area that every strategy already lands on (the loop's "
-        "insertion.max_divergence_m, spiral search's spiral.max_radius_m, slid over in contact at 10 mm/s); "
-        "0: a cluttered cell, every move near the plate capped",
+        "up to robot.safe_height_m): there a horizontal or rising move runs at its own speed; outside it the "
+        "caps above apply, also to a descent's free part, the spiral's and the slide's speed and the finishing "
+        "searches (control/clear_zone.py). None: insertion.max_divergence_m (15 mm), the area that every "
+        "strategy already lands the peg on (the loop's reach; spiral search's spiral.max_radius_m, slid over in "
+        "contact at 10 mm/s); 0: a cluttered cell, every move near the plate capped",
     )
     contact_guard_height_m: PositiveFloat | None = Field(
         None,

@@ -10,7 +10,8 @@ the plate somewhere about the hole estimate. The paper's loop steps and re-desce
 within ``insertion.max_divergence_m`` (15 mm) of the first aim, its descents run at up to
 50 mm/s down to 1 mm above the plate, and spiral search, the industry's baseline, slides over the
 plate in contact out to ``spiral.max_radius_m`` (15 mm) at 10 mm/s. All of them presume that area
-flat and clear. ``safety.clear_radius_m`` says so explicitly:
+flat and clear. ``safety.clear_radius_m`` (default: ``insertion.max_divergence_m``, the loop's reach)
+says so explicitly:
 
     the TCP within ``r`` = ``safety.clear_radius_m`` of the hole estimate (x, y) stands over a
     part of the plate with nothing on it (a disc of radius ``r`` plus the peg's half-width),
@@ -58,11 +59,18 @@ class ClearZone:
 
     @classmethod
     def about(cls, config: Config, centre_xy_m: ArrayLike | None = None) -> ClearZone:
-        """The zone of ``safety.clear_radius_m`` about ``centre_xy_m`` (2,) (m; default the nominal
+        """The zone of :meth:`radius_for` about ``centre_xy_m`` (2,) (m; default the nominal
         hole ``geometry.hole_xy_m``, where the exploration and a fixed hole are)."""
         c = config.geometry.hole_xy_m if centre_xy_m is None else centre_xy_m
         x, y = (float(v) for v in np.asarray(c, dtype=float).reshape(-1)[:2])
-        return cls((x, y), float(config.safety.clear_radius_m))
+        return cls((x, y), cls.radius_for(config))
+
+    @staticmethod
+    def radius_for(config: Config) -> float:
+        """The configured radius (m): ``safety.clear_radius_m``, or where it is None the loop's reach
+        ``insertion.max_divergence_m`` (the area every strategy lands the peg on)."""
+        r = config.safety.clear_radius_m
+        return float(config.insertion.max_divergence_m if r is None else r)
 
     def contains_xy(self, p: ArrayLike) -> bool:
         """Whether the TCP at ``p`` ((2,) or (3,), m) stands inside the disc (its boundary included)."""

@@ -38,6 +38,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from insertkit.config import Config
 from insertkit.control.accommodation import AccommodationController
+from insertkit.control.clear_zone import ClearZone
 from insertkit.errors import ConfigError
 
 __all__ = ["SpiralController", "spiral_pitch_m", "spiral_xy"]
@@ -89,7 +90,7 @@ class SpiralController:
         self.speed_m_s = sc.speed_m_s
         cap = config.safety.contact_safe_speed_m_s
         self.outer_speed_m_s = sc.speed_m_s if cap is None else min(sc.speed_m_s, cap)  # beyond the clear disc
-        self.clear_radius_m = config.safety.clear_radius_m
+        self.clear_radius_m = ClearZone.radius_for(config)
         self.max_radius_m = sc.max_radius_m
         self.min_contact_force_n = config.steady_state.min_contact_force_n
         # A lateral force well above sliding friction on the plate (mu F, 2.4 N at mu 0.3 and
