@@ -75,6 +75,14 @@ def _add(p: Moments, q: Moments) -> Moments:
     return (p[0] + q[0], p[1] + q[1], p[2] + q[2], p[3] + q[3], p[4] + q[4], p[5] + q[5])
 
 
+def _area_centroid(m: Moments, tiny_m2: float) -> tuple[float, float, float]:
+    """``(A, cx, cy)`` from the moments ``(A, Sx, Sy)``; (0, 0, 0) for an area of at most ``tiny_m2``
+    (rounding, not contact)."""
+    if m[0] <= tiny_m2:
+        return 0.0, 0.0, 0.0
+    return m[0], m[1] / m[0], m[2] / m[0]
+
+
 def rect_moments(x0: float, x1: float, y0: float, y1: float) -> Moments:
     """Moments of the rectangle ``[x0, x1] x [y0, y1]`` about the origin (empty: zeros)."""
     if x1 <= x0 or y1 <= y0:
@@ -212,10 +220,7 @@ class RoundRegion:
         a, half = self.a, self.half
         if abs(ex) + a <= half and abs(ey) + a <= half:  # wholly on the plate: the crescent
             return crescent_area_centroid(ex, ey, a, self.b)
-        m = self.moments(ex, ey)
-        if m[0] <= 1e-18 * self._disc:
-            return 0.0, 0.0, 0.0
-        return m[0], m[1] / m[0], m[2] / m[0]
+        return _area_centroid(self.moments(ex, ey), 1e-18 * self._disc)
 
     def wall_penetration(self, ex: float, ey: float) -> tuple[float, float, float]:
         d = math.hypot(ex, ey)
@@ -249,10 +254,7 @@ class RectangularRegion:
         return _sub(on_plate, over_hole)
 
     def area_centroid(self, ex: float, ey: float) -> tuple[float, float, float]:
-        m = self.moments(ex, ey)
-        if m[0] <= 1e-18 * self.ax * self.ay:
-            return 0.0, 0.0, 0.0
-        return m[0], m[1] / m[0], m[2] / m[0]
+        return _area_centroid(self.moments(ex, ey), 1e-18 * self.ax * self.ay)
 
     def wall_penetration(self, ex: float, ey: float) -> tuple[float, float, float]:
         # the deepest of the four sides; the wall pushes back along that side's normal
@@ -374,10 +376,7 @@ class YawedRectangularRegion:
         return m if m[0] > 1e-12 * self._face[0] else _ZERO
 
     def area_centroid(self, ex: float, ey: float) -> tuple[float, float, float]:
-        m = self.moments(ex, ey)
-        if m[0] <= 1e-18 * self.ax * self.ay:
-            return 0.0, 0.0, 0.0
-        return m[0], m[1] / m[0], m[2] / m[0]
+        return _area_centroid(self.moments(ex, ey), 1e-18 * self.ax * self.ay)
 
     def wall_penetration(self, ex: float, ey: float) -> tuple[float, float, float]:
         ex_x, ex_y = self.extent
