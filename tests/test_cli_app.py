@@ -246,3 +246,26 @@ def test_set_is_recorded_in_the_runs_config(tmp_path, capsys):
     assert rc == 0, err
     cfg = read_steady(out).config
     assert cfg.accommodation.gamma == 0.6 and cfg.sensor.noise_force_n == 0.02
+
+
+def test_no_help_text_loses_a_bracket_to_rich_markup():
+    """Rich reads ``[word]`` in a help text as a style tag and drops it ("write the  section"):
+    every literal bracket in an option's help or a command's docstring must be escaped."""
+    from typer.main import get_command
+
+    tag = re.compile(r"(?<!\\)\[[a-z#/@][^\[]*?\]")
+    found = []
+
+    def walk(command, path):
+        for p in getattr(command, "params", []):
+            if tag.search(getattr(p, "help", None) or ""):
+                found.append(f"{path} {p.name}")
+        if tag.search(command.help or ""):
+            found.append(path)
+        for name, sub in getattr(command, "commands", {}).items():
+            walk(sub, f"{path} {name}")
+
+    walk(get_command(app), "insertkit")
+    assert not found
+    result = CliRunner().invoke(app, ["calibrate", "--help"], terminal_width=200)
+    assert "the [calibration] section" in result.output

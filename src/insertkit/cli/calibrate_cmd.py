@@ -16,7 +16,7 @@ from insertkit.cli._app import ConfigOption, app, check_writable, get_config, us
 def calibrate(
     json_path: Annotated[Path, typer.Option("--json", help="write the estimate and its standard errors here")],
     toml_path: Annotated[
-        Path | None, typer.Option("--toml", help="write the [calibration] section here (add it to your config)")
+        Path | None, typer.Option("--toml", help="write the \\[calibration] section here (add it to your config)")
     ] = None,
     seed: Annotated[int | None, typer.Option(min=0, help="seed of a simulated sensor's noise (default: config seed)")] = None,
     config: ConfigOption = None,
