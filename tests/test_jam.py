@@ -65,7 +65,7 @@ def test_a_stall_in_the_bore_starts_a_recovery_that_realigns_and_backs_off() -> 
     assert act is not None and act.recovering and act.stop is None
     assert mon.recoveries == 1
     assert act.orientation is None  # no turn while the peg is in the bore
-    # the back-off: the reference rises out of the bore and off its chamfer; then the turn over a ramp
+    # the back-off: the reference rises out of the bore; then, out of it, the turn over a ramp
     refs, turns = [], []
     for _ in range(300):
         a = mon.update(_state(z_tip, 0.5), 0.0)
@@ -74,8 +74,7 @@ def test_a_stall_in_the_bore_starts_a_recovery_that_realigns_and_backs_off() -> 
             turns.append(a.orientation)
         if mon.state == "redescend":
             break
-    # above the plate surface (z = 0), clear of the chamfer
-    assert max(r for r in refs if r is not None) == pytest.approx(CFG.jam.backoff_m)
+    assert max(r for r in refs if r is not None) == pytest.approx(-CFG.geometry.hole_chamfer_m + CFG.jam.backoff_m)
     assert len(turns) > 5
     # the turn: the wrist's deflection M / K_theta plus two-point contact's tilt (D - d) / depth,
     # about the moment's axis (depth: 1.5 mm below the 0.5 mm chamfer's bottom edge)

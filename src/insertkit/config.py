@@ -656,7 +656,7 @@ class JamConfig(_Section):
         3, description="recoveries (realign, back off, re-descend with a wiggle) before the descent ends jammed/wedged"
     )
     backoff_m: PositiveFloat = Field(
-        5e-4, description="m: a recovery lifts the reference this far above the plate surface (out of the bore and its chamfer)"
+        5e-4, description="m: a recovery lifts the reference this far above the bore's top edge (out of the bore)"
     )
     realign_gain: NonNegFloat = Field(
         1.0, description="the realignment turns the command by gain times the estimated tilt in the grasp, "

@@ -19,9 +19,8 @@ What it does (base frame, SI units; the tip's height ``z``, the reference's ``z_
   rotational stiffness, plus the tilt of two-point contact at the stall's depth: the turn that lets
   the peg hang upright, :meth:`JamMonitor.upright_turn`; measured at the stall, made out of the
   bore over a short ramp (``realign``); a rigid wrist skips it); *back off* first (``backoff``:
-  the reference rises at the approach speed to ``jam.backoff_m`` above the plate surface, out of
-  the bore and its chamfer: a tilted peg whose lower edge still rests on the chamfer's cone is
-  turned back into the same two-point contact by the realignment); then *re-descend* (``redescend``) with a small compliant
+  the reference rises at the approach speed to ``jam.backoff_m`` above the bore's top edge, out of
+  the bore); then *re-descend* (``redescend``) with a small compliant
   wiggle of the orientation (``jam.wiggle_deg``, ``jam.wiggle_hz``, two axes in quadrature, for
   ``jam.wiggle_s``) until the tip is below where it stalled.
 * **Wedged or jammed**: a back-off in which the contact pulls the peg down by more than
@@ -88,7 +87,6 @@ class JamMonitor:
         g = config.geometry
         self.z_top = surface_z_m - g.hole_chamfer_m  # the bore's top edge
         self.z_bore = self.z_top - j.bore_margin_m
-        self.z_clear = surface_z_m  # the chamfer's top: a back-off clears it
         # a round part's diametral clearance D - d, for the tilt of two-point contact (None: not round)
         self.gap = (2.0 * (g.hole_radius_m - g.peg_radius_m)) if g.shape == "round" else None
         self.max_tilt = math.acos(g.peg_radius_m / g.hole_radius_m) if g.shape == "round" else 0.0
@@ -152,9 +150,8 @@ class JamMonitor:
         self.recovery_ticks += 1
         self._z_stall = z
         self._z_tip0 = z
-        # out of the bore and off the chamfer: two-point contact forms again at the same depth unless the
-        # tilt changes, and a realignment made with the peg on the chamfer's cone only rolls it there
-        self._z_target = max(z, self.z_clear) + self.cfg.backoff_m
+        # out of the bore: two-point contact forms again at the same depth unless the tilt changes
+        self._z_target = max(z, self.z_top) + self.cfg.backoff_m
         self._z_ref = z_ref
         self._pull = False
         self._q = self._q_base.copy()  # the orientation before this recovery: kept while backing off
