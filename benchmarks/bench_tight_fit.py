@@ -201,6 +201,7 @@ def main() -> None:
     parser.add_argument("--grid-trials", type=int, default=40, help="per tight part, with and without the recovery")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--max-recoveries", type=int, default=None, help="jam.max_recoveries (default: the config's)")
     parser.add_argument("--skip-grid", action="store_true")
     parser.add_argument("--skip-stopping-tilt", action="store_true")
     parser.add_argument("--json", type=Path, default=ROOT / "benchmarks" / "results" / "bench_tight_fit.json")
@@ -217,6 +218,8 @@ def main() -> None:
     res = out["results"]
     print(f"machine: {cpu_name()}; load {os.getloadavg()[0]:.1f}; {args.workers} workers; seed {args.seed}", flush=True)
     target = load_config(TARGET_PART)
+    if args.max_recoveries is not None:
+        target = target.with_updates(jam={"max_recoveries": args.max_recoveries})
     res["bore_speed_sim_s_per_cpu_s"] = bore_speed(target)
     print(f"bore speed (two-point contact, one core): {res['bore_speed_sim_s_per_cpu_s']:.1f} sim s per CPU s", flush=True)
 
@@ -258,7 +261,8 @@ def main() -> None:
             for chamfer in (0.0, 0.5e-3):
                 for jam in (True, False):
                     label = f"{clearance * 1e3:.3f} mm, {'chamfer' if chamfer else 'sharp'}, {'recovery' if jam else 'none'}"
-                    r = run_set(part_config(clearance, chamfer, jam=jam), args.grid_trials, seed=args.seed + 1,
+                    r = run_set(part_config(clearance, chamfer, jam=jam).with_updates(jam={"max_recoveries": target.jam.max_recoveries}),
+                                args.grid_trials, seed=args.seed + 1,
                                 tilt_deg=1.5, mu_range=(0.16, 0.6), workers=args.workers, label=label)
                     r.update(radial_clearance_m=clearance, hole_chamfer_m=chamfer, recovery=jam)
                     r.pop("failures")

@@ -81,7 +81,12 @@ class RobotState:
     def wrench_at_tcp(self) -> NDArray[np.float64]:
         """(6,) the wrench in the base frame about the TCP: M_tcp = M_s + (p_s - p_tcp) x F."""
         w = self.wrench_in_base()
-        return np.concatenate([w[:3], w[3:] + np.cross(self.sensor_offset, w[:3])])
+        (rx, ry, rz), (fx, fy, fz) = self.sensor_offset, w[:3]
+        # the cross product written out: np.cross's axis handling costs more than the product, every tick
+        w[3] += ry * fz - rz * fy
+        w[4] += rz * fx - rx * fz
+        w[5] += rx * fy - ry * fx
+        return w
 
 
 class Robot(ABC):
