@@ -1,7 +1,8 @@
 """Robustness: worlds the model was not trained in x {nominal model; after `calibrate`; retrained there} x {sign, one-shot}.
 
 Every cell runs ``--trials`` error-added trials (the same seeds in every cell). Worlds (one config
-change each from the nominal cell):
+change each from the nominal cell, and the nominal cell itself, ``unchanged``: what the guards cost
+where nothing changed):
 
 * ``offset2`` / ``offset5`` / ``offset10``: the sensor 2, 5, 10 mm off the peg axis (``sensor.lateral_offset_m``);
 * ``tilt3``: the sensor tilted 3 deg about x (``sensor.tilt_deg = [3, 0]``);
@@ -57,6 +58,7 @@ REALISTIC_DRIFT_N_PER_MIN = 0.0065  # configs/realistic.toml (HBM temperature co
 REALISTIC_DRIFT_NM_PER_MIN = 0.0005
 
 WORLDS: dict[str, dict[str, Any]] = {
+    "unchanged": {},
     "offset2": {"sensor": {"lateral_offset_m": (0.002, 0.0)}},
     "offset5": {"sensor": {"lateral_offset_m": (0.005, 0.0)}},
     "offset10": {"sensor": {"lateral_offset_m": (0.010, 0.0)}},

@@ -327,6 +327,29 @@ def test_a_familiar_reading_resets_the_unfamiliar_run(script: Script) -> None:
     assert [a.familiar for a in res.attempts[:4]] == [False, True, False, False]
 
 
+def test_a_reading_that_contradicts_the_step_grossly_stops_at_once(script: Script) -> None:
+    """A familiar model that reads the same d after a step that should have cancelled it is reading
+    another cell: 3 mm off on x, beyond 3x the combined intervals and the 2 mm unit step."""
+    model = Model(d=(0.003, -0.001), familiarity=0.5)
+    res = run_sl(script, model=model, strategy=Steps(CFG, step=(-0.003, 0.001)))
+    assert res.reason == Reason.UNFAMILIAR and res.n_attempts == 2
+    assert script.names()[-2:] == ["descend", "lift"]
+    assert [a.familiar for a in res.attempts] == [True, False]
+    # off: a mild inconsistency only counts towards the run of unfamiliar readings
+    script.calls.clear()
+    res = run_sl(script, model=model, strategy=Steps(CFG, step=(-0.003, 0.001)),
+                 config=CFG.with_updates(insertion={"contradiction_factor": 0.0}))  # fmt: skip
+    assert res.reason == Reason.UNFAMILIAR and res.n_attempts == 1 + CFG.insertion.unfamiliar_limit
+
+
+def test_a_disagreement_under_the_unit_step_is_no_contradiction(script: Script) -> None:
+    model = Model(d=(0.003, -0.001), familiarity=0.5)
+    script.descents = [descent()] * 2 + [descent(Reason.INSERTED)]
+    res = run_sl(script, model=model, strategy=Steps(CFG, step=(-0.0015, 0.0)))  # expected (1.5, -1) mm, read (3, -1)
+    assert res.success and res.n_attempts == 3
+    assert [a.familiar for a in res.attempts[:2]] == [True, False]  # inconsistent, still acted on
+
+
 # ---------------------------------------------------------------- faults between attempts
 
 

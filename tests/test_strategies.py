@@ -114,3 +114,24 @@ def test_a_reading_that_disagrees_with_the_last_step_is_inconsistent():
     assert not consistent_with_last_step(wrong, [prev, now], 0.01)
     assert consistent_with_last_step(wrong, [prev, now], 0.003)  # beyond R the regression is not checked
     assert consistent_with_last_step(wrong, [now], 0.01)  # no previous reading
+
+
+def test_a_gross_contradiction_needs_both_the_factor_and_the_floor():
+    from insertkit.control.insertion.attempt import AttemptLog
+    from insertkit.control.insertion.strategies.base import contradicts_last_step, step_discrepancy
+    from insertkit.reasons import Reason
+
+    half = np.full(2, 3e-4)
+    read = Prediction(np.array([0.004, -0.001]), np.full(2, 1e-4), np.array([0.9, 0.1]), familiarity=0.5, interval95_m=half)
+    prev = AttemptLog(1, [0.0, 0.0], Reason.STEADY, False, 9.0, 1.0, prediction=read, step_m=[-0.002, 0.002])
+    now = AttemptLog(2, [-0.002, 0.002], Reason.STEADY, False, 9.0, 1.0)
+    wrong = Prediction(np.array([-0.003, 0.004]), np.full(2, 1e-4), np.array([0.1, 0.9]), interval95_m=half)
+    gap = step_discrepancy(wrong, [prev, now], 0.01)
+    assert gap is not None
+    np.testing.assert_allclose(gap[0], [0.005, 0.003])  # expected (2, 1) mm, read (-3, 4)
+    np.testing.assert_allclose(gap[1], np.hypot(half, half))
+    assert contradicts_last_step(wrong, [prev, now], 0.01, factor=3.0, floor_m=0.002)
+    assert not contradicts_last_step(wrong, [prev, now], 0.01, factor=3.0, floor_m=0.006)  # under the floor
+    assert not contradicts_last_step(wrong, [prev, now], 0.01, factor=20.0, floor_m=0.002)  # within 20 half-widths
+    assert not contradicts_last_step(wrong, [prev, now], 0.01, factor=0.0, floor_m=0.0)  # off
+    assert not contradicts_last_step(wrong, [prev, now], 0.003, factor=3.0, floor_m=0.002)  # beyond R: not judged

@@ -770,6 +770,12 @@ class InsertionConfig(_Section):
     unfamiliar_limit: Annotated[int, Field(ge=1, le=1000)] = Field(
         3, description="the loop stops with reason 'unfamiliar' after this many unfamiliar readings in a row"
     )
+    contradiction_factor: NonNegFloat = Field(
+        3.0,
+        description="the loop stops with reason 'unfamiliar' at once where a reading and the step taken since the "
+        "last one disagree by more than this times their combined calibrated 95% half-widths and by more than "
+        "step_m on some axis (the model reads another cell: a sensor turned or moved on its mount); 0: never",
+    )
     strategy: Literal["sign", "regression", "oneshot"] = Field(
         "sign",
         description="sign: the paper's unit steps; regression: jump by the GP mean first; "

@@ -36,7 +36,12 @@ from insertkit.control.insertion.finishes.local_search import LocalFinish
 from insertkit.control.insertion.interfaces import MisalignmentPredictor, Skill
 from insertkit.control.insertion.prediction import Prediction
 from insertkit.control.insertion.slide import slide_attempt
-from insertkit.control.insertion.strategies.base import CorrectionStrategy, Motion, consistent_with_last_step
+from insertkit.control.insertion.strategies.base import (
+    CorrectionStrategy,
+    Motion,
+    consistent_with_last_step,
+    contradicts_last_step,
+)
 from insertkit.control.laws.spiral import SpiralController
 from insertkit.orientation import IDENTITY
 from insertkit.reasons import FAULT_REASONS, Reason
@@ -204,8 +209,11 @@ class Reading:
     Ends the insertion where the attempt inserted or faulted, where it timed out without settling
     (nothing to learn from), and where ``insertion.unfamiliar_limit`` readings in a row were unfamiliar:
     unlike the training readings (``insertion.familiarity_min``) or at odds with the last reading and
-    the step taken since (:func:`~insertkit.control.insertion.strategies.base.consistent_with_last_step`);
-    then the arm lifts off the plate and the turn such a reading would ask for is neither planned nor logged.
+    the step taken since (:func:`~insertkit.control.insertion.strategies.base.consistent_with_last_step`),
+    and at once where a reading contradicts the step grossly (``insertion.contradiction_factor``,
+    :func:`~insertkit.control.insertion.strategies.base.contradicts_last_step`: the model reads another
+    cell, and each further step on its word would walk the peg away from the hole); then the arm lifts
+    off the plate and the turn such a reading would ask for is neither planned nor logged.
     """
 
     starts_attempt = False
@@ -221,11 +229,13 @@ class Reading:
         if res.steady_wrench is None:
             return Stop(res.reason)
         pred = Prediction.from_model(self.model, res.steady_wrench)
-        familiar = pred.familiar(ep.config) and consistent_with_last_step(pred, ep.attempts, ep.config.exploration_radius_m)
+        ins, radius = ep.config.insertion, ep.config.exploration_radius_m
+        familiar = pred.familiar(ep.config) and consistent_with_last_step(pred, ep.attempts, radius)
         if pred.familiarity is not None:
             ep.log.familiar = familiar
         self.unfamiliar_run = 0 if familiar else self.unfamiliar_run + 1
-        if self.unfamiliar_run >= ep.config.insertion.unfamiliar_limit:
+        contradicted = contradicts_last_step(pred, ep.attempts, radius, factor=ins.contradiction_factor, floor_m=ins.step_m)
+        if contradicted or self.unfamiliar_run >= ins.unfamiliar_limit:
             ep.log.prediction = pred.without_orientation()
             return Stop(Reason.UNFAMILIAR, "lift")
         ep.log.prediction = pred

@@ -40,7 +40,15 @@ from insertkit.control.insertion.attempt import AttemptLog
 from insertkit.control.insertion.prediction import Prediction
 from insertkit.orientation import IDENTITY, angles_of, quat_conj, quat_mul, tilt_quaternion
 
-__all__ = ["Correction", "CorrectionStrategy", "Motion", "Prediction", "consistent_with_last_step"]
+__all__ = [
+    "Correction",
+    "CorrectionStrategy",
+    "Motion",
+    "Prediction",
+    "consistent_with_last_step",
+    "contradicts_last_step",
+    "step_discrepancy",
+]
 
 
 @dataclass(frozen=True)
@@ -88,29 +96,52 @@ class Correction:
     orientation_from: NDArray[np.float64] | None = None
 
 
-def consistent_with_last_step(prediction: Prediction, history: Sequence[AttemptLog], radius_m: float) -> bool:
-    """Does this reading agree with the previous one and the step taken between them?
+def step_discrepancy(prediction: Prediction, history: Sequence[AttemptLog], radius_m: float) -> NDArray[np.float64] | None:
+    """How far this reading is from what the previous reading and the step taken since predict.
 
     The peg moved by the commanded step ``s`` in free space, so a model that reads this cell right
     predicts ``d_k = d_(k-1) + s`` to within the two calibrated 95% half-widths combined,
-    ``|d_k - d_(k-1) - s| <= sqrt(i_(k-1)^2 + i_k^2)`` per axis. A reading that does not is one the
-    model misreads (another mounting, another reading) even where it looks familiar. Checked only
-    where both are in the region where the wrench determines d (``|d| <= radius_m``, the paper's
-    R: beyond it the regression is not a function of the wrench); True where it cannot be checked
-    (``history[-1]`` is this reading's attempt, ``history[-2]`` the previous one).
+    ``tol = sqrt(i_(k-1)^2 + i_k^2)`` per axis. Returns (2,) ``|d_k - d_(k-1) - s|`` (m) and ``tol``
+    stacked as (2, 2) rows ``[gap, tol]``, or None where it cannot be judged: no previous reading with
+    a step and an interval, or either reading beyond ``|d| <= radius_m`` (the paper's R: beyond it
+    the regression is not a function of the wrench). ``history[-1]`` is this reading's attempt, ``history[-2]`` the previous one.
     """
     if len(history) < 2 or prediction.interval95_m is None:
-        return True
+        return None
     prev = history[-2]
     before = prev.prediction
     if before is None or prev.step_m is None or before.familiarity is None or before.interval95_m is None:
-        return True
+        return None
     expected = np.asarray(before.d_mean_m, dtype=float) + np.asarray(prev.step_m)
     now = np.asarray(prediction.d_mean_m, dtype=float)
     if float(np.hypot(*expected)) > radius_m or float(np.hypot(*now)) > radius_m:
-        return True
+        return None
     tol = np.hypot(np.asarray(before.interval95_m), np.asarray(prediction.interval95_m))
-    return bool(np.all(np.abs(now - expected) <= tol))
+    return np.vstack([np.abs(now - expected), tol])
+
+
+def consistent_with_last_step(prediction: Prediction, history: Sequence[AttemptLog], radius_m: float) -> bool:
+    """Does this reading agree with the previous one and the step taken between them
+    (:func:`step_discrepancy` within the combined 95% half-widths on both axes)? A reading that does
+    not is one the model misreads (another mounting, another reading) even where it looks familiar;
+    True where it cannot be judged."""
+    gap = step_discrepancy(prediction, history, radius_m)
+    return gap is None or bool(np.all(gap[0] <= gap[1]))
+
+
+def contradicts_last_step(
+    prediction: Prediction, history: Sequence[AttemptLog], radius_m: float, *, factor: float, floor_m: float
+) -> bool:
+    """The reading and the step disagree grossly: on some axis by more than ``factor`` times the
+    combined 95% half-width and more than ``floor_m`` (m). A model that reads this cell right lands
+    there with a chance far below the 95% interval's 5% (at ``factor = 3``, about 6 sigma of a
+    calibrated Gaussian interval), so the model reads another cell than the one it was trained in
+    (a sensor turned or moved on its mount) and acting on it would walk the peg away from the hole.
+    ``factor = 0``: never."""
+    if factor <= 0.0:
+        return False
+    gap = step_discrepancy(prediction, history, radius_m)
+    return gap is not None and bool(np.any((gap[0] > factor * gap[1]) & (gap[0] > floor_m)))
 
 
 def commanded_orientation(history: Sequence[AttemptLog]) -> NDArray[np.float64]:
