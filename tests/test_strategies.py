@@ -112,7 +112,9 @@ def test_a_reading_that_disagrees_with_the_last_step_is_inconsistent():
     assert consistent_with_last_step(pred, [prev, now], 0.01)  # expected (2, 1) mm, read (2.1, 0.9)
     wrong = Prediction(np.array([-0.003, 0.004]), np.full(2, 1e-4), np.array([0.1, 0.9]), interval95_m=np.full(2, 3e-4))
     assert not consistent_with_last_step(wrong, [prev, now], 0.01)
-    assert consistent_with_last_step(wrong, [prev, now], 0.003)  # beyond R the regression is not checked
+    assert consistent_with_last_step(wrong, [prev, now], 0.003)  # expected beyond R: nothing to check against
+    far = Prediction(np.array([0.012, 0.003]), np.full(2, 1e-4), np.array([0.9, 0.9]), interval95_m=np.full(2, 3e-4))
+    assert not consistent_with_last_step(far, [prev, now], 0.01)  # expected within R, read beyond it: judged
     assert consistent_with_last_step(wrong, [now], 0.01)  # no previous reading
 
 
@@ -134,4 +136,4 @@ def test_a_gross_contradiction_needs_both_the_factor_and_the_floor():
     assert not contradicts_last_step(wrong, [prev, now], 0.01, factor=3.0, floor_m=0.006)  # under the floor
     assert not contradicts_last_step(wrong, [prev, now], 0.01, factor=20.0, floor_m=0.002)  # within 20 half-widths
     assert not contradicts_last_step(wrong, [prev, now], 0.01, factor=0.0, floor_m=0.0)  # off
-    assert not contradicts_last_step(wrong, [prev, now], 0.003, factor=3.0, floor_m=0.002)  # beyond R: not judged
+    assert not contradicts_last_step(wrong, [prev, now], 0.003, factor=3.0, floor_m=0.002)  # expected beyond R

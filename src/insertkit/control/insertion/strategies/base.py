@@ -103,8 +103,10 @@ def step_discrepancy(prediction: Prediction, history: Sequence[AttemptLog], radi
     predicts ``d_k = d_(k-1) + s`` to within the two calibrated 95% half-widths combined,
     ``tol = sqrt(i_(k-1)^2 + i_k^2)`` per axis. Returns (2,) ``|d_k - d_(k-1) - s|`` (m) and ``tol``
     stacked as (2, 2) rows ``[gap, tol]``, or None where it cannot be judged: no previous reading with
-    a step and an interval, or either reading beyond ``|d| <= radius_m`` (the paper's R: beyond it
-    the regression is not a function of the wrench). ``history[-1]`` is this reading's attempt, ``history[-2]`` the previous one.
+    a step and an interval, or the previous reading or the position it predicts after the step beyond
+    ``|d| <= radius_m`` (the paper's R: beyond it the regression is not a function of the wrench, so
+    there is nothing to expect). This reading may lie beyond R: a model that read the cell right put the
+    peg within R, and a reading that says it is farther is itself the disagreement. ``history[-1]`` is this reading's attempt, ``history[-2]`` the previous one.
     """
     if len(history) < 2 or prediction.interval95_m is None:
         return None
@@ -114,7 +116,7 @@ def step_discrepancy(prediction: Prediction, history: Sequence[AttemptLog], radi
         return None
     expected = np.asarray(before.d_mean_m, dtype=float) + np.asarray(prev.step_m)
     now = np.asarray(prediction.d_mean_m, dtype=float)
-    if float(np.hypot(*expected)) > radius_m or float(np.hypot(*now)) > radius_m:
+    if float(np.hypot(*before.d_mean_m)) > radius_m or float(np.hypot(*expected)) > radius_m:
         return None
     tol = np.hypot(np.asarray(before.interval95_m), np.asarray(prediction.interval95_m))
     return np.vstack([np.abs(now - expected), tol])
