@@ -130,6 +130,8 @@ def run_set(cfg: Config, n: int, *, seed: int, tilt_deg: float, mu_range: tuple[
         "sim_s_per_cpu_s": sim_s / cpu_s if cpu_s > 0 else None,
         "inserted_by_mu": _by_mu(rows, mu_range),
         "failures": [r for r in rows if not r["inserted"]][:20],
+        # every trial, compactly: what another setting's run is compared with trial by trial
+        "per_trial": [[r["index"], r["reason"], r["recoveries"], round(r["peak_force_n"], 2)] for r in rows],
     }  # fmt: skip
 
 

@@ -86,6 +86,25 @@ def test_a_stall_in_the_bore_starts_a_recovery_that_realigns_and_backs_off() -> 
     assert mon.recovery_ticks >= len(refs)
 
 
+def test_the_re_descent_runs_at_its_own_slow_speed() -> None:
+    """The accommodation presses with a force that grows with the reference speed (eq. 1): the
+    re-descent onto the chamfer and over its edge runs at jam.redescent_speed_m_s, not the approach's."""
+    cfg = CFG.with_updates(jam={"wiggle_deg": 0.0})
+    mon = JamMonitor(cfg, period_s=1 / 280, surface_z_m=0.0)
+    step = cfg.accommodation.approach_speed_m_s / 280
+    for k in range(100):
+        if mon.update(_state(-2e-3, 3.0 + 0.05 * k), -2e-3 - k * step).recovering:
+            break
+    for _ in range(400):
+        mon.update(_state(-3e-4, 0.5), 0.0)
+        if mon.state == "redescend":
+            break
+    assert mon.state == "redescend"
+    refs = [mon.update(_state(-3e-4, 0.5), 0.0).z_ref for _ in range(5)]
+    assert np.diff(refs) == pytest.approx(-cfg.jam.redescent_speed_m_s / 280)
+    assert cfg.jam.redescent_speed_m_s < cfg.accommodation.approach_speed_m_s
+
+
 def test_the_force_limit_fraction_is_a_stall_at_once() -> None:
     mon = JamMonitor(CFG, period_s=1 / 280, surface_z_m=0.0)
     act = mon.update(_state(-2e-3, 0.6 * CFG.safety.force_limit_n), -2.1e-3)

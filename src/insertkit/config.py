@@ -666,6 +666,12 @@ class JamConfig(_Section):
         3.0, description="deg: the largest tilt in the grasp the realignment assumes (caps the two-point estimate "
         "(D - d) / depth, which grows without bound at a stall just inside the bore)"
     )
+    redescent_speed_m_s: PositiveFloat = Field(
+        0.002,
+        description="m/s: the reference speed of a re-descent into the bore (at most accommodation.approach_speed_m_s): "
+        "a rim dropping off the chamfer onto the bore's wall or edge strikes a stiff steel contact, whose peak force "
+        "grows as v sqrt(k m) (k the edge's stiffness, m the arm's mass), before any reading can stop it",
+    )
     wiggle_deg: NonNegFloat = Field(0.25, description="deg: amplitude of the compliant wiggle on re-descent (0: none)")
     wiggle_hz: PositiveFloat = Field(5.0, description="Hz: the wiggle's frequency (two tilt axes in quadrature)")
     wiggle_s: NonNegFloat = Field(0.4, description="s: how long the wiggle lasts on each re-descent")

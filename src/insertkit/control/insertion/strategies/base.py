@@ -106,7 +106,8 @@ def step_discrepancy(prediction: Prediction, history: Sequence[AttemptLog], radi
     a step and an interval, or the previous reading or the position it predicts after the step beyond
     ``|d| <= radius_m`` (the paper's R: beyond it the regression is not a function of the wrench, so
     there is nothing to expect). This reading may lie beyond R: a model that read the cell right put the
-    peg within R, and a reading that says it is farther is itself the disagreement. ``history[-1]`` is this reading's attempt, ``history[-2]`` the previous one.
+    peg within R, and a reading that says it is farther is itself the disagreement. ``history[-1]``
+    is this reading's attempt, ``history[-2]`` the previous one.
     """
     if len(history) < 2 or prediction.interval95_m is None:
         return None
