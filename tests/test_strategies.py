@@ -115,6 +115,9 @@ def test_a_reading_that_disagrees_with_the_last_step_is_inconsistent():
     assert consistent_with_last_step(wrong, [prev, now], 0.003)  # expected beyond R: nothing to check against
     far = Prediction(np.array([0.012, 0.003]), np.full(2, 1e-4), np.array([0.9, 0.9]), interval95_m=np.full(2, 3e-4))
     assert not consistent_with_last_step(far, [prev, now], 0.01)  # expected within R, read beyond it: judged
+    # the square region holds a corner the disc does not: the previous reading (4, -1) mm, expected (2, 1) mm
+    assert consistent_with_last_step(wrong, [prev, now], 0.0039)  # disc: |(4, -1)| = 4.1 mm > R
+    assert not consistent_with_last_step(wrong, [prev, now], 0.004, "square")  # square: |4| <= 4 mm
     assert consistent_with_last_step(wrong, [now], 0.01)  # no previous reading
 
 

@@ -229,12 +229,14 @@ class Reading:
         if res.steady_wrench is None:
             return Stop(res.reason)
         pred = Prediction.from_model(self.model, res.steady_wrench)
-        ins, radius = ep.config.insertion, ep.config.exploration_radius_m
-        familiar = pred.familiar(ep.config) and consistent_with_last_step(pred, ep.attempts, radius)
+        ins, radius, region = ep.config.insertion, ep.config.exploration_radius_m, ep.config.exploration.region
+        familiar = pred.familiar(ep.config) and consistent_with_last_step(pred, ep.attempts, radius, region)
         if pred.familiarity is not None:
             ep.log.familiar = familiar
         self.unfamiliar_run = 0 if familiar else self.unfamiliar_run + 1
-        contradicted = contradicts_last_step(pred, ep.attempts, radius, factor=ins.contradiction_factor, floor_m=ins.step_m)
+        contradicted = contradicts_last_step(
+            pred, ep.attempts, radius, region, factor=ins.contradiction_factor, floor_m=ins.step_m
+        )
         if contradicted or self.unfamiliar_run >= ins.unfamiliar_limit:
             ep.log.prediction = pred.without_orientation()
             return Stop(Reason.UNFAMILIAR, "lift")

@@ -33,7 +33,7 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from insertkit.config import MAX_TILT_DEG, MAX_YAW_DEG, Config
 from insertkit.control.insertion.attempt import AttemptLog
@@ -47,6 +47,7 @@ __all__ = [
     "Prediction",
     "consistent_with_last_step",
     "contradicts_last_step",
+    "in_training_region",
     "step_discrepancy",
 ]
 
@@ -96,17 +97,27 @@ class Correction:
     orientation_from: NDArray[np.float64] | None = None
 
 
-def step_discrepancy(prediction: Prediction, history: Sequence[AttemptLog], radius_m: float) -> NDArray[np.float64] | None:
+def in_training_region(d: ArrayLike, radius_m: float, region: str = "disc") -> bool:
+    """``d`` (2,) (m) lies where the exploration drew its misalignments: the square
+    ``|d_x|, |d_y| <= R`` or the disc ``|d| <= R`` (``exploration.region``)."""
+    v = np.abs(np.asarray(d, dtype=float))
+    return bool(float(np.max(v)) <= radius_m if region == "square" else float(np.hypot(*v)) <= radius_m)
+
+
+def step_discrepancy(
+    prediction: Prediction, history: Sequence[AttemptLog], radius_m: float, region: str = "disc"
+) -> NDArray[np.float64] | None:
     """How far this reading is from what the previous reading and the step taken since predict.
 
     The peg moved by the commanded step ``s`` in free space, so a model that reads this cell right
     predicts ``d_k = d_(k-1) + s`` to within the two calibrated 95% half-widths combined,
     ``tol = sqrt(i_(k-1)^2 + i_k^2)`` per axis. Returns (2,) ``|d_k - d_(k-1) - s|`` (m) and ``tol``
     stacked as (2, 2) rows ``[gap, tol]``, or None where it cannot be judged: no previous reading with
-    a step and an interval, or the previous reading or the position it predicts after the step beyond
-    ``|d| <= radius_m`` (the paper's R: beyond it the regression is not a function of the wrench, so
-    there is nothing to expect). This reading may lie beyond R: a model that read the cell right put the
-    peg within R, and a reading that says it is farther is itself the disagreement. ``history[-1]``
+    a step and an interval, or the previous reading or the position it predicts after the step outside
+    the region the exploration drew (:func:`in_training_region`, ``R = radius_m``: beyond it the
+    regression is not a function of the wrench, so there is nothing to expect). This reading may lie
+    outside it: a model that read the cell right put the peg inside, and a reading that says it is
+    farther is itself the disagreement. ``history[-1]``
     is this reading's attempt, ``history[-2]`` the previous one.
     """
     if len(history) < 2 or prediction.interval95_m is None:
@@ -117,23 +128,31 @@ def step_discrepancy(prediction: Prediction, history: Sequence[AttemptLog], radi
         return None
     expected = np.asarray(before.d_mean_m, dtype=float) + np.asarray(prev.step_m)
     now = np.asarray(prediction.d_mean_m, dtype=float)
-    if float(np.hypot(*before.d_mean_m)) > radius_m or float(np.hypot(*expected)) > radius_m:
+    if not (in_training_region(before.d_mean_m, radius_m, region) and in_training_region(expected, radius_m, region)):
         return None
     tol = np.hypot(np.asarray(before.interval95_m), np.asarray(prediction.interval95_m))
     return np.vstack([np.abs(now - expected), tol])
 
 
-def consistent_with_last_step(prediction: Prediction, history: Sequence[AttemptLog], radius_m: float) -> bool:
+def consistent_with_last_step(
+    prediction: Prediction, history: Sequence[AttemptLog], radius_m: float, region: str = "disc"
+) -> bool:
     """Does this reading agree with the previous one and the step taken between them
     (:func:`step_discrepancy` within the combined 95% half-widths on both axes)? A reading that does
     not is one the model misreads (another mounting, another reading) even where it looks familiar;
     True where it cannot be judged."""
-    gap = step_discrepancy(prediction, history, radius_m)
+    gap = step_discrepancy(prediction, history, radius_m, region)
     return gap is None or bool(np.all(gap[0] <= gap[1]))
 
 
 def contradicts_last_step(
-    prediction: Prediction, history: Sequence[AttemptLog], radius_m: float, *, factor: float, floor_m: float
+    prediction: Prediction,
+    history: Sequence[AttemptLog],
+    radius_m: float,
+    region: str = "disc",
+    *,
+    factor: float,
+    floor_m: float,
 ) -> bool:
     """The reading and the step disagree grossly: on some axis by more than ``factor`` times the
     combined 95% half-width and more than ``floor_m`` (m). A model that reads this cell right lands
@@ -143,7 +162,7 @@ def contradicts_last_step(
     ``factor = 0``: never."""
     if factor <= 0.0:
         return False
-    gap = step_discrepancy(prediction, history, radius_m)
+    gap = step_discrepancy(prediction, history, radius_m, region)
     return gap is not None and bool(np.any((gap[0] > factor * gap[1]) & (gap[0] > floor_m)))
 
 
