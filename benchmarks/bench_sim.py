@@ -7,7 +7,8 @@ stiffness controller (command 4.5 mm below the surface: ~9 N), and times ``S`` s
 seconds of ``command`` + ``read`` ticks (what a controller does), on one core. Reported:
 the median over repeats of simulated s per wall s (target: >= 10 in sustained
 rim contact), and the per-tick cost. Also free space (hovering), a peg inside the hole
-(wall contacts), and the general foundation paths (a compliant wrist, a chamfered hole).
+(wall contacts), the general foundation paths (a compliant wrist, a chamfered hole), and the
+tight fit's two-point bore (a tilted peg in two-point contact).
 One row per part file in ``parts/`` (sustained rim contact 0.6 R beyond the clearance and
 chamfer). Prints a markdown table and the machine.
 """
@@ -76,6 +77,11 @@ def main() -> None:
         ),
         ("hole chamfer 1 mm, rim dx = 6 mm", base.with_updates(geometry={"hole_chamfer_m": 0.001}), (6.0, 0.0), -4.5),
     ]
+    # the tight fit's cell: the peg tilted 1.5 deg in a compliant grasp, pressed into the 8.04 mm bore
+    # in two-point contact (its rim on the wall, the bore's top edge on its side; sim/contact/two_point_bore.py)
+    cell = load_config(Path(__file__).resolve().parents[1] / "parts" / "cells" / "round_8mm_c0.02_chamfer0.5_compliant.toml")
+    cases.append(("two-point bore, 8.04 mm cell, tilt 1.5 deg, 8 substeps",
+                  cell.with_updates(robot={"grasp_tilt_deg": (0.0, 1.5)}), (0.0, 0.0), -3.0))  # fmt: skip
     # one row per shipped part file: sustained rim contact 0.6 R beyond clearance + chamfer
     parts_dir = Path(__file__).resolve().parents[1] / "parts"
     for path in sorted(parts_dir.glob("*.toml")):
