@@ -105,6 +105,26 @@ def test_the_re_descent_runs_at_its_own_slow_speed() -> None:
     assert cfg.jam.redescent_speed_m_s < cfg.accommodation.approach_speed_m_s
 
 
+def test_the_force_floors_scale_with_the_measured_noise() -> None:
+    """A tip lagging its reference with F_z = 3 N is a stall for a quiet sensor (floor 2 N), not for
+    one whose F_z noise is 1 N (floor z * sigma, z = 4.75 at a 1e-6 false alarm)."""
+    from scipy import stats
+
+    step = CFG.accommodation.approach_speed_m_s / 280
+
+    def stalls(mon: JamMonitor) -> bool:
+        return any(mon.update(_state(-2e-3, 3.0), -2e-3 - k * step).recovering for k in range(100))
+
+    assert stalls(JamMonitor(CFG, period_s=1 / 280, surface_z_m=0.0))
+    noisy = JamMonitor(CFG, period_s=1 / 280, surface_z_m=0.0)
+    noisy.set_noise(np.array([1.0, 1.0, 1.0, 0.01, 0.01, 0.01]))
+    z = stats.norm.isf(CFG.safety.noise_false_alarm)
+    assert noisy.min_force == pytest.approx(z) and noisy.wedge_pull == pytest.approx(z)
+    assert not stalls(noisy)
+    noisy.set_noise(np.full(6, 1e-3))  # quieter than the floors: the configured ones
+    assert (noisy.min_force, noisy.wedge_pull) == (CFG.jam.min_force_n, CFG.jam.wedge_pull_n)
+
+
 def test_the_force_limit_fraction_is_a_stall_at_once() -> None:
     mon = JamMonitor(CFG, period_s=1 / 280, surface_z_m=0.0)
     act = mon.update(_state(-2e-3, 0.6 * CFG.safety.force_limit_n), -2.1e-3)

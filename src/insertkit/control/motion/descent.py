@@ -459,7 +459,7 @@ class _Descent:
         # must meet slowly too (a 37 N spike at |d| = 1.1 mm when the speed returned to v at the touch)
         support = SupportDetector(0.25 * plan.step_td, supported=plan.step_td >= plan.step_z)
         self.contact = ContactTracker(config.steady_state, support, support_cap_n=_support_cap_n(ctrl, plan.step_td, period),
-                                      on_touch=self.reader.set_noise, on_noise=sup.set_noise)  # fmt: skip
+                                      on_touch=self.reader.set_noise, on_noise=self._set_noise)  # fmt: skip
         self.jam = make_jam_monitor(config, period_s=period, surface_z_m=expected_surface_z_m(config))
         self.jam_act: JamAction | None = None
         self.rec = _Recorder(n_max + 1)
@@ -468,6 +468,12 @@ class _Descent:
         self.z_ref = float(plan.ref[0, 2])
         self.xr6 = np.zeros(6)
         self.xr6[:3] = plan.ref[0]
+
+    def _set_noise(self, sigma: NDArray[np.float64]) -> None:
+        """The noise measured in free space scales the supervisor's and the jam monitor's thresholds."""
+        self.sup.set_noise(sigma)
+        if self.jam is not None:
+            self.jam.set_noise(sigma)
 
     def _phase(self, st: RobotState, view: ContactView | None, fault: Reason | None) -> int:
         """The tick's trace phase; a jam monitor's recovery is decided here too (it needs a clean tick)."""

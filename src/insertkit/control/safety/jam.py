@@ -11,7 +11,8 @@ What it does (base frame, SI units; the tip's height ``z``, the reference's ``z_
 * **Detect** (state ``watch``), only with the tip in the bore (below the bore's top edge, the plate
   surface less the hole chamfer, by ``jam.bore_margin_m``): over the last ``jam.window_s`` the
   reference went down but the tip followed by less than ``jam.progress_fraction`` of it while the
-  contact pushed back with more than ``jam.min_force_n`` (force rising, depth not), or at once when
+  contact pushed back with more than ``jam.min_force_n`` (or the noise's floor, :meth:`JamMonitor.set_noise`)
+  (force rising, depth not), or at once when
   ``F_z`` reaches ``jam.force_fraction`` of the hard force limit.
 * **Recover**, at most ``jam.max_recoveries`` times, each a phase of its own in the trace
   (``PHASE_RECOVER``): *realign* by the measured moment, turning the commanded orientation by
@@ -46,7 +47,8 @@ from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
+from scipy import stats
 from scipy.spatial.transform import Rotation
 
 from insertkit.config import Config
@@ -101,6 +103,9 @@ class JamMonitor:
         self.step = config.accommodation.approach_speed_m_s * period_s
         self.step_in = min(config.accommodation.approach_speed_m_s, j.redescent_speed_m_s) * period_s
         self.k_rot = config.robot.rotational_stiffness_nm_per_rad
+        self._z_noise = float(stats.norm.isf(config.safety.noise_false_alarm))
+        self.min_force = j.min_force_n
+        self.wedge_pull = j.wedge_pull_n
         self.state = "watch"
         #: recoveries started, and whether the last back-off found the peg wedged
         self.recoveries = 0
@@ -116,6 +121,18 @@ class JamMonitor:
         self._t0 = 0
         self._t_hold = 0
         self._pull = False
+
+    def set_noise(self, sigma: ArrayLike | None) -> None:
+        """The sensor noise (6,) measured in free space after the tare (N, N*m per channel); None:
+        unknown. The stall's force floor and the wedge's pull are single readings of F_z, so each is at
+        least ``z * sigma_F`` (``z`` the one-sided normal quantile at ``safety.noise_false_alarm``):
+        noise alone neither makes a stall of a tip that lags its reference nor a wedge of a back-off."""
+        j = self.cfg
+        if sigma is None or not np.all(np.isfinite(np.asarray(sigma, dtype=float))):
+            self.min_force, self.wedge_pull = j.min_force_n, j.wedge_pull_n
+            return
+        floor = self._z_noise * float(np.max(np.asarray(sigma, dtype=float).reshape(6)[:3]))
+        self.min_force, self.wedge_pull = max(j.min_force_n, floor), max(j.wedge_pull_n, floor)
 
     @property
     def in_bore(self) -> bool:
@@ -145,7 +162,7 @@ class JamMonitor:
         stalled = False
         if fz >= self.force_at_once:
             stalled = True
-        elif len(self._hist) > self.window and fz > self.cfg.min_force_n:
+        elif len(self._hist) > self.window and fz > self.min_force:
             z_old, ref_old, _ = self._hist[0]
             ref_adv = ref_old - z_ref
             stalled = ref_adv > 0.0 and (z_old - z) < self.cfg.progress_fraction * ref_adv
@@ -188,7 +205,7 @@ class JamMonitor:
         return turn
 
     def _backoff(self, z: float, fz: float) -> JamAction:
-        if fz < -self.cfg.wedge_pull_n and z < self._z_tip0 + 0.2 * self.cfg.backoff_m:
+        if fz < -self.wedge_pull and z < self._z_tip0 + 0.2 * self.cfg.backoff_m:
             self._pull = True  # the bore holds the peg against the arm's pull
         self._z_ref = min(self._z_ref + self.step, self._z_target)
         if self._z_ref >= self._z_target and self._hold_ticks():
