@@ -7,6 +7,7 @@ import subprocess
 import sys
 import tomllib
 
+import numpy as np
 import pytest
 
 from insertkit.config import load_config
@@ -24,7 +25,12 @@ def test_calibrate_writes_the_estimate_and_a_section_every_command_reads(tmp_pat
     doc = json.loads((tmp_path / "CAL.json").read_text())
     for key in ("sensor_offset_m", "sensor_tilt_deg", "force_gain"):
         assert key in doc and key.replace("_m", "_se_m").replace("_deg", "_se_deg") in doc or f"{key}_se" in doc
-    assert doc["sensor_offset_m"][0] == pytest.approx(0.004, abs=3e-4)
+    # the target's 0.3 mm on every axis, the height above the tip included (sensor.offset_m, 60 mm),
+    # and the truth within 4 of the stated standard errors (an honest error bar, not only a small one)
+    truth = np.array([0.004, -0.002, load_config(cell).sensor.offset_m])
+    est, se = np.array(doc["sensor_offset_m"]), np.array(doc["sensor_offset_se_m"])
+    assert np.all(np.abs(est - truth) <= 3e-4), est - truth
+    assert np.all(np.abs(est - truth) <= 4.0 * se + 2e-5), (est - truth, se)
     assert doc["sensor_tilt_deg"][2] == pytest.approx(45.0, abs=0.3) and doc["force_gain"] == pytest.approx(1.05, rel=0.01)
     section = tomllib.loads((tmp_path / "CAL.toml").read_text())
     assert set(section) == {"calibration"}

@@ -27,8 +27,10 @@ Estimation, in this order: ``R`` by Wahba's problem on the force directions
 (:meth:`scipy.spatial.transform.Rotation.align_vectors`: the vertical presses fix the sensor's
 z axis, the slides' friction, whose direction in the peg frame is known, the rotation about it);
 ``g`` by least squares of ``R w_f`` on ``f``; ``p`` by linear least squares of
-``m_i = R w_m,i / g = [f_i]_x p`` (three equations per sample; the presses fix ``p_x, p_y``, the
-slides' lateral forces ``p_z``). Standard errors: ordinary least squares for ``g`` and ``p``
+``m_i = R w_m,i / g = [R w_f,i / g]_x p`` (three equations per sample; the presses fix ``p_x, p_y``,
+the slides' lateral forces ``p_z``): the lever from the sensor's own force, since the impedance
+model's force is only as good as the arm's lateral stiffness and damping (measured in simulation:
+the model's force put ``p_z`` 2.0 mm high, 62.0 mm for 60 mm; the sensor's own, 60.1 +- 0.1 mm). Standard errors: ordinary least squares for ``g`` and ``p``
 (residual variance times ``(A^T A)^-1``), the rotation's from the sensitivity matrix of
 ``align_vectors`` times the force residual variance, mapped to the angles through the numerical
 Jacobian of the angle convention.
@@ -161,9 +163,12 @@ def estimate(samples: list[CalibrationSample]) -> CalibrationResult:
     gain_se = math.sqrt(var_f / float(np.sum(f * f)))
     # the rotation's covariance (rotation vector of the peg frame), scaled by the residual variance
     cov_rot = var_f * np.asarray(sens)
-    # p: m_i = [f_i]_x p, with m_i the reading's moment in the peg frame without the gain
+    # p: m_i = [f_i]_x p, with m_i the reading's moment in the peg frame without the gain and f_i the
+    # reading's own force there: the lever comes from what the sensor measured, not from the
+    # impedance model's force (an arm whose lateral stiffness or damping differs from the configured
+    # one would bias p_z, which only the slides' lateral forces fix)
     m = w[:, 3:] @ r.T / gain
-    a = np.vstack([_skew(fi) for fi in f])  # (3n, 3): f x p = [f]_x p
+    a = np.vstack([_skew(fi) for fi in fr / gain])  # (3n, 3): f x p = [f]_x p
     b = m.reshape(-1)
     p, *_ = np.linalg.lstsq(a, b, rcond=None)
     dof_m = max(1, 3 * n - 3)
