@@ -41,6 +41,18 @@ def test_estimate_recovers_an_analytic_mounting_exactly():
     assert res.force_gain == pytest.approx(1.07, rel=1e-9)
 
 
+def test_a_bias_common_to_every_sample_does_not_move_the_estimate():
+    """What a tare over noisy readings leaves (sigma / sqrt(n) per channel) is in every sample alike:
+    the estimate, centred on the samples' mean, is the same with it as without it."""
+    p = np.array([0.008, -0.006, 0.07])
+    clean = estimate(_samples(p, (4.0, -3.0, 90.0), 1.07, FORCES))
+    bias = np.array([0.3, -0.2, 0.25, 0.004, -0.003, 0.002])
+    biased = estimate([CalibrationSample(s.wrench + bias, s.force_n) for s in _samples(p, (4.0, -3.0, 90.0), 1.07, FORCES)])
+    np.testing.assert_allclose(biased.sensor_offset_m, clean.sensor_offset_m, atol=1e-9)
+    np.testing.assert_allclose(biased.sensor_tilt_deg, clean.sensor_tilt_deg, atol=1e-6)
+    assert biased.force_gain == pytest.approx(clean.force_gain, rel=1e-9)
+
+
 def test_standard_errors_cover_the_error_under_noise():
     p = np.array([0.005, 0.0, 0.06])
     errs = []

@@ -23,17 +23,22 @@ x or y. A sample ``i`` held still or sliding at constant speed thus gives
 
     w_f,i = g R^T f_i,       w_m,i = g R^T (f_i x p)                     (sensor frame)
 
-Estimation, in this order: ``R`` by Wahba's problem on the force directions
+Every equation is taken about the samples' mean (each sample's reading and reference force less the
+mean of all): a bias common to every sample, the residual of the tare (the mean of
+``sensor.tare_samples`` noisy readings, ``sigma / sqrt(n)`` per channel: 0.14 N at 1 N of noise,
+which tilted the estimate by 2.4 deg, 8 of its standard errors), drops out; the centred presses
+(4, 8, 12 N) and slides still span the directions. Estimation, in this order: ``R`` by Wahba's
+problem on the force directions
 (:meth:`scipy.spatial.transform.Rotation.align_vectors`: the vertical presses fix the sensor's
 z axis, the slides' friction, whose direction in the peg frame is known, the rotation about it);
 ``g`` by least squares of ``R w_f`` on ``f``; ``p`` by linear least squares of
 ``m_i = R w_m,i / g = [R w_f,i / g]_x p`` (three equations per sample; the presses fix ``p_x, p_y``,
 the slides' lateral forces ``p_z``): the lever from the sensor's own force, since the impedance
 model's force is only as good as the arm's lateral stiffness and damping (measured in simulation:
-the model's force put ``p_z`` 2.0 mm high, 62.0 mm for 60 mm; the sensor's own, 60.1 +- 0.1 mm). Standard errors: ordinary least squares for ``g`` and ``p``
-(residual variance times ``(A^T A)^-1``), the rotation's from the sensitivity matrix of
-``align_vectors`` times the force residual variance, mapped to the angles through the numerical
-Jacobian of the angle convention.
+the model's force put ``p_z`` 2.0 mm high, 62.0 mm for 60 mm; the sensor's own, 60.1 +- 0.1 mm).
+Standard errors: ordinary least squares for ``g`` and ``p`` (residual variance times
+``(A^T A)^-1``), the rotation's from the sensitivity matrix of ``align_vectors`` times the force
+residual variance, mapped to the angles through the numerical Jacobian of the angle convention.
 
 What it does not model: a peg turned in the gripper (the peg frame is the commanded one), a
 stiffness other than the configured one (the gain is relative to it: on a real arm the
@@ -146,10 +151,13 @@ def estimate(samples: list[CalibrationSample]) -> CalibrationResult:
     """
     if len(samples) < 4:
         raise CalibrationError(f"calibration needs at least 4 samples, got {len(samples)}")
-    w = np.array([s.wrench for s in samples], dtype=float)
-    f = np.array([s.force_n for s in samples], dtype=float)
-    n = len(samples)
-    dirs = f / np.linalg.norm(f, axis=1, keepdims=True)
+    # centred on the samples' mean: a bias common to every sample (what the tare's mean of noisy
+    # readings leaves, sigma / sqrt(sensor.tare_samples) per channel) drops out of every equation
+    w_raw = np.array([s.wrench for s in samples], dtype=float)
+    f_raw = np.array([s.force_n for s in samples], dtype=float)
+    w, f = w_raw - w_raw.mean(axis=0), f_raw - f_raw.mean(axis=0)
+    n = len(samples) - 1  # independent centred samples
+    dirs = f / np.maximum(np.linalg.norm(f, axis=1, keepdims=True), 1e-12)
     if np.linalg.svd(dirs, compute_uv=False)[1] < 0.05:
         raise CalibrationError("the calibration forces all point one way: the sensor's turn about it is undetermined")
     # R: peg <- sensor, a = R b with a the true force (peg frame), b the reading's force (sensor frame)
