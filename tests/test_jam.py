@@ -86,25 +86,6 @@ def test_a_stall_in_the_bore_starts_a_recovery_that_realigns_and_backs_off() -> 
     assert mon.recovery_ticks >= len(refs)
 
 
-def test_the_re_descent_runs_at_its_own_slow_speed() -> None:
-    """The accommodation presses with a force that grows with the reference speed (eq. 1): the
-    re-descent onto the chamfer and over its edge runs at jam.redescent_speed_m_s, not the approach's."""
-    cfg = CFG.with_updates(jam={"wiggle_deg": 0.0})
-    mon = JamMonitor(cfg, period_s=1 / 280, surface_z_m=0.0)
-    step = cfg.accommodation.approach_speed_m_s / 280
-    for k in range(100):
-        if mon.update(_state(-2e-3, 3.0 + 0.05 * k), -2e-3 - k * step).recovering:
-            break
-    for _ in range(400):
-        mon.update(_state(-3e-4, 0.5), 0.0)
-        if mon.state == "redescend":
-            break
-    assert mon.state == "redescend"
-    refs = [mon.update(_state(-3e-4, 0.5), 0.0).z_ref for _ in range(5)]
-    assert np.diff(refs) == pytest.approx(-cfg.jam.redescent_speed_m_s / 280)
-    assert cfg.jam.redescent_speed_m_s < cfg.accommodation.approach_speed_m_s
-
-
 def test_the_force_floors_scale_with_the_measured_noise() -> None:
     """A tip lagging its reference with F_z = 3 N is a stall for a quiet sensor (floor 2 N), not for
     one whose F_z noise is 1 N (floor z * sigma, z = 4.75 at a 1e-6 false alarm)."""

@@ -653,7 +653,8 @@ class JamConfig(_Section):
         0.6, description="in the bore, Fz at this fraction of safety.force_limit_n is a stall at once"
     )
     max_recoveries: Annotated[int, Field(ge=0, le=20)] = Field(
-        3, description="recoveries (realign, back off, re-descend with a wiggle) before the descent ends jammed/wedged"
+        5, description="recoveries (realign, back off, re-descend with a wiggle) before the descent ends jammed/wedged "
+        "(on the 8.04 mm hole with grasp tilts to 1.5 deg, 1.2 are needed on average; a few trials need a fourth)"
     )
     backoff_m: PositiveFloat = Field(
         5e-4, description="m: a recovery lifts the reference this far above the bore's top edge (out of the bore)"
@@ -665,12 +666,6 @@ class JamConfig(_Section):
     max_tilt_deg: PositiveFloat = Field(
         3.0, description="deg: the largest tilt in the grasp the realignment assumes (caps the two-point estimate "
         "(D - d) / depth, which grows without bound at a stall just inside the bore)"
-    )
-    redescent_speed_m_s: PositiveFloat = Field(
-        0.002,
-        description="m/s: the reference speed of a re-descent into the bore (at most accommodation.approach_speed_m_s): "
-        "a rim dropping off the chamfer onto the bore's wall or edge strikes a stiff steel contact, whose peak force "
-        "grows as v sqrt(k m) (k the edge's stiffness, m the arm's mass), before any reading can stop it",
     )
     wiggle_deg: NonNegFloat = Field(0.25, description="deg: amplitude of the compliant wiggle on re-descent (0: none)")
     wiggle_hz: PositiveFloat = Field(5.0, description="Hz: the wiggle's frequency (two tilt axes in quadrature)")

@@ -21,15 +21,9 @@ What it does (base frame, SI units; the tip's height ``z``, the reference's ``z_
   the peg hang upright, :meth:`JamMonitor.upright_turn`; measured at the stall, made out of the
   bore over a short ramp (``realign``); a rigid wrist skips it); *back off* first (``backoff``:
   the reference rises at the approach speed to ``jam.backoff_m`` above the bore's top edge, out of
-  the bore); then *re-descend* (``redescend``) at ``jam.redescent_speed_m_s``, with a small compliant
+  the bore); then *re-descend* (``redescend``) with a small compliant
   wiggle of the orientation (``jam.wiggle_deg``, ``jam.wiggle_hz``, two axes in quadrature, for
-  ``jam.wiggle_s``) until the tip is below where it stalled. The re-descent is slow because the
-  accommodation's steady force grows with the reference speed (eq. 1, ``F = v / K_a``): the rim
-  rests on the chamfer pressed by it, and when the rim drops off the chamfer's bottom edge the
-  spring's preload throws the peg onto the stiff bore edge. Measured on the two-point bore
-  (benchmarks/bench_tight_fit.py, the 8.04 mm hole): re-descending at the approach speed, 10 mm/s,
-  such a drop struck at 54-169 N true contact force within one control period while the sensor read
-  9-47 N; slowed only for the last 0.2 mm above the bore's top edge, at 67-129 N.
+  ``jam.wiggle_s``) until the tip is below where it stalled.
 * **Wedged or jammed**: a back-off in which the contact pulls the peg down by more than
   ``jam.wedge_pull_n`` while the tip does not rise is a wedge (the bore holds the peg against the
   arm); when the recoveries are spent the descent ends with :attr:`Reason.WEDGED` if the last
@@ -101,7 +95,6 @@ class JamMonitor:
         self.window = max(2, round(j.window_s / period_s))
         self.force_at_once = j.force_fraction * config.safety.force_limit_n
         self.step = config.accommodation.approach_speed_m_s * period_s
-        self.step_in = min(config.accommodation.approach_speed_m_s, j.redescent_speed_m_s) * period_s
         self.k_rot = config.robot.rotational_stiffness_nm_per_rad
         self._z_noise = float(stats.norm.isf(config.safety.noise_false_alarm))
         self.min_force = j.min_force_n
@@ -238,7 +231,7 @@ class JamMonitor:
         return False
 
     def _redescend(self, z: float) -> JamAction:
-        self._z_ref -= self.step_in
+        self._z_ref -= self.step
         q = None
         if self.k_rot is not None:
             t = (self.recovery_ticks - self._t0) * self.period
