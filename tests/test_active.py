@@ -12,10 +12,19 @@ from test_models import crescent_dataset
 
 from insertkit.config import Config
 from insertkit.learning import collection as collection_mod
-from insertkit.learning.active import _farthest, active_batches, initial_aims, plan_batch, sobol_aims
+from insertkit.learning.active import (
+    _farthest,
+    active_batches,
+    initial_aims,
+    loo_sign_correct,
+    plan_batch,
+    sobol_aims,
+    stratified_accuracy,
+)
 from insertkit.learning.collection import collect
 from insertkit.learning.dataset import read_steady
 from insertkit.learning.exploration import _collection_tour
+from insertkit.learning.models import MisalignmentModel
 
 R = 0.010
 
@@ -69,6 +78,65 @@ def test_the_planner_aims_at_the_axes_where_the_direction_turns_over() -> None:
     assert (np.abs(plan.aims) <= R).all()
     tried = np.min(np.linalg.norm(plan.aims[:, None, :] - d[None, :, :], axis=2), axis=1)
     assert tried.min() > 0.0  # no aim repeats a trial
+
+
+def test_the_planner_aims_in_mirrored_pairs_across_the_uncertain_axis() -> None:
+    """Each exploiting pick is followed by its mirror image across one axis (that coordinate negated, the
+    other kept): a matched contrast on either side of the sign boundary, close to the axis. No two picks
+    of a batch coincide."""
+    w, d, ins = crescent_dataset(30, seed=2)
+    plan = plan_batch(_config(active_candidates=512), 3, 1, 8, d, w, ins)
+    exploit = plan.aims[:6]
+    gaps = []
+    for a, b in zip(exploit[0::2], exploit[1::2], strict=True):
+        same = np.isclose(a, b, rtol=0.0, atol=1e-15)
+        flipped = np.isclose(a, -b, rtol=0.0, atol=1e-15) & (a != 0.0)
+        assert (same[0] and flipped[1]) or (flipped[0] and same[1]), (a, b)
+        gaps.append(abs(a[int(flipped[1])]))
+    assert np.median(gaps) < 0.15 * R  # straddling the axis near it, where the sign call is uncertain
+    assert len(np.unique(plan.aims, axis=0)) == len(plan.aims)
+    odd = plan_batch(_config(active_candidates=512), 3, 1, 3, d, w, ins)  # 1 in 4 maximin: none; one pair + one
+    assert odd.aims.shape == (3, 2) and np.isclose(np.abs(odd.aims[0]), np.abs(odd.aims[1])).all()
+
+
+def test_the_estimate_is_stratified_by_the_distance_to_the_axis() -> None:
+    """Trials wrong only within 0.02 R of the x axis, half of them: the estimate is 1 - 0.5 * (the region's
+    share within 0.02 R), however many trials crowd that band; the y axis, all right, estimates 1."""
+    cand = sobol_aims(4096, R, "square", np.random.SeedSequence(3))
+    rng = np.random.default_rng(0)
+    mag = np.array([0.03, 0.04, 0.07, 0.08, 0.12, 0.15, 0.25, 0.3, *np.linspace(0.45, 1.0, 12)]) * R
+    far = np.column_stack([mag, rng.uniform(-R, R, len(mag))]) * rng.choice([-1, 1], (len(mag), 2))
+    for n_band in (4, 40):  # the active trials crowd the band: the estimate does not move
+        band = np.column_stack([rng.uniform(-0.02 * R, 0.02 * R, n_band), rng.uniform(-R, R, n_band)])
+        d = np.vstack([far, band])
+        ok = np.ones(d.shape, dtype=bool)
+        ok[len(far) :: 2, 0] = False
+        acc = stratified_accuracy(ok, d, cand, R)
+        share = np.mean(np.abs(cand[:, 0]) < 0.02 * R)
+        wrong_share = (~ok[len(far) :, 0]).mean()
+        assert acc[0] == pytest.approx(1.0 - wrong_share * share, abs=1e-12) and acc[1] == 1.0
+        assert 0.985 < acc[0] < 0.995
+    # an empty stratum takes the rate of the nearest filled one closer to the axis (else farther): the
+    # trials at 0.03 R (wrong) and 0.5 R (right) leave every stratum below 0.4 R at the rate 1
+    d = np.array([[0.03 * R, 0.5 * R], [-0.03 * R, -0.5 * R], [0.5 * R, 0.5 * R], [-0.5 * R, 0.5 * R]])
+    ok = np.array([[False, True], [False, True], [True, True], [True, True]])
+    acc = stratified_accuracy(ok, d, cand, R)
+    assert acc[0] == pytest.approx(1.0 - np.mean(np.abs(cand[:, 0]) < 0.4 * R), abs=1e-12)
+
+
+def test_leave_one_out_calls_a_mislabelled_trial_wrong() -> None:
+    """A trial whose label contradicts its wrench (its d_x sign flipped) is read wrong when it is left out,
+    its well-labelled neighbours right."""
+    w, d, ins = crescent_dataset(60, seed=5)
+    w, d = w[~ins], d[~ins].copy()
+    i = int(np.argmax(np.abs(d[:, 0])))  # far from the axis: its wrench says the sign clearly
+    d[i, 0] = -d[i, 0]
+    model = MisalignmentModel(_config().model, random_state=0).fit(w, d)
+    ok = loo_sign_correct(model, w, d)
+    assert not ok[i, 0]
+    far = np.abs(d[:, 0]) > 0.3 * R
+    far[i] = False
+    assert ok[far, 0].mean() > 0.9
 
 
 def test_too_few_contact_trials_fill_space_instead() -> None:

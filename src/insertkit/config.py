@@ -700,8 +700,9 @@ class ExplorationConfig(_Section):
     )
     stop_at_accuracy: Annotated[float, Field(gt=0.5, le=1.0)] | None = Field(
         None,
-        description="active strategy: stop collecting once the model's own estimate of its direction accuracy per "
-        "axis (expected over the uniform region, no held-out trials) reaches this on both axes; None: run every trial",
+        description="active strategy: stop collecting once the estimated direction accuracy per axis over the "
+        "uniform region (leave-one-out on the trials so far, stratified by the distance to the axis; no held-out "
+        "trials) reaches this on both axes; None: run every trial",
     )
     active_initial_trials: Annotated[int, Field(ge=1)] = Field(
         8, description="active strategy: trials of the first, space-filling batch (scrambled Sobol design)"

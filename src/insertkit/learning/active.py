@@ -2,9 +2,11 @@
 
 The uniform protocol (:mod:`.exploration`, the paper's) draws every misalignment ``d`` at random in
 ``[-R, R]^2``. What the corrective loop needs from the model is the sign of ``d`` per axis, and the
-held-out trials a uniform model gets wrong lie in thin bands around ``d_x = 0`` and ``d_y = 0``
-(where the rim contact turns over and the wrench is small and ambiguous). Active exploration
-spends the trials there.
+held-out trials a model gets wrong lie in thin bands around ``d_x = 0`` and ``d_y = 0`` (where the rim
+contact turns over and the wrench is small and ambiguous): on 40 trials, every wrong call lies within
+``0.1 R`` of its axis, most of an axis's wrong calls on the same side of it (the fitted sign boundary
+sits a few per cent of R off the axis). Active exploration spends the trials on either side of the
+axes.
 
 A collection of ``exploration.trials`` trials is cut into batches (:func:`active_batches`): the first
 ``exploration.active_initial_trials`` aims are a scrambled Sobol design over the region (space
@@ -12,22 +14,45 @@ filling, :func:`initial_aims`); every later batch of ``exploration.active_batch_
 by :func:`plan_batch` from the trials of the batches before it:
 
 1. the :class:`~insertkit.learning.models.MisalignmentModel` (inverse model, wrench -> P(d_j > 0)) is
-   fitted on the contact trials so far (``config.model``), and a forward GP ``d -> w``
-   (scikit-learn ``GaussianProcessRegressor``, ``ConstantKernel * RBF(2 length scales) + WhiteKernel``
-   on ``d / R`` and the standardised wrench) predicts the wrench that an aim would read;
-2. over ``exploration.active_candidates`` Sobol candidate aims ``c`` the chance that the model reads
-   the wrong direction is ``e_j(c) = 1 - P_j`` where ``c_j > 0``, ``P_j`` where ``c_j <= 0``
-   (``P_j = P(d_j > 0 | w_hat(c))``), and the score is ``max_j e_j(c)``;
-3. the batch is picked greedily: the best candidate, then its neighbours' scores are damped by
-   ``1 - exp(-|c - c_k|^2 / (2 rho^2))`` (``rho = R / 20``, also around every aim already tried), so a
-   batch spreads along the uncertain bands instead of repeating one point; one aim in
-   ``EXPLORE_EVERY`` is instead the candidate farthest from every aim tried (maximin), since the
-   score is only as good as the forward GP where no trial has been.
+   fitted on the contact trials so far as ``insertkit train`` fits it (``config.model``,
+   ``random_state = config.seed``), and a forward GP ``d -> w`` (scikit-learn
+   ``GaussianProcessRegressor``, ``ConstantKernel * RBF(2 length scales) + WhiteKernel`` on ``d / R``
+   and the standardised wrench) predicts the wrench that an aim would read;
+2. over ``exploration.active_candidates`` Sobol candidate aims ``c`` (m) the chance that the model reads
+   the wrong direction on axis j is
 
-The estimated direction accuracy per axis is ``1 - mean_c e_j(c)`` over the uniform candidates: the
-model's own expectation of its accuracy under the uniform protocol, with no held-out trials (it rests
-on the classifiers' calibration and the forward GP). Collection stops when it reaches
-``exploration.stop_at_accuracy`` on both axes.
+       e_j(c) = 1 - P_j   where c_j > 0,      e_j(c) = P_j   where c_j <= 0,
+
+   ``P_j = P(d_j > 0 | w_hat(c))``, and the score is ``s(c) = max_j e_j(c)`` (dimensionless, 0..1),
+   its axis ``j*(c) = argmax_j e_j(c)``;
+3. the batch is picked greedily in mirrored pairs: the best candidate ``c`` and its mirror image
+   ``c'`` across the axis it is unsure of (``c'_{j*} = -c_{j*}``, the other coordinate kept); then the
+   scores near both are damped by ``1 - exp(-|c - c_k|^2 / (2 rho^2))`` (``rho = R / 20``, also around
+   every aim already tried), so a batch spreads along the uncertain bands instead of repeating one
+   point. Why pairs: a wrong sign call comes from a boundary offset to one side of the axis, and a
+   pair at the same distance on either side of it, with the same other coordinate, is a matched
+   contrast (the two wrenches differ in the direction-bearing part only) that pins the fitted boundary
+   between them, on the axis; a lone aim at the uncertain spot only moves the boundary past itself.
+   An odd count leaves the last aim unpaired. One aim in ``EXPLORE_EVERY`` is instead the candidate
+   farthest from every aim tried (maximin), since the score is only as good as the forward GP where no
+   trial has been.
+
+The estimated direction accuracy per axis (:attr:`ActivePlan.accuracy`, the stop rule's
+``exploration.stop_at_accuracy``) is a stratified leave-one-out estimate on the trials themselves, with
+no held-out trials and no reliance on the forward GP: each contact trial's sign is predicted by the
+classifier conditioned on the other trials (hyperparameters fixed), the trials are grouped by their
+distance to the axis ``t = |d_j| / R`` in the strata ``LOO_STRATA``, and
+
+    acc_j = 1 - sum_b m_b * r_{b,j},
+
+with ``r_{b,j}`` the share of the stratum's trials called wrong and ``m_b`` the share of the region
+(the uniform candidates) in the stratum (an empty stratum takes the rate of the nearest stratum
+closer to the axis, the more pessimistic neighbour). Why stratified: the active trials crowd the
+bands, so their plain leave-one-out average is weighted toward the hard aims; the region's own share
+of each distance undoes that sampling, and the distance to the axis is what the error rate depends
+on. The share of the uniform candidates whose direction the model reads right from the forward GP's
+wrench (:attr:`ActivePlan.forward_accuracy`) is kept for comparison; it rests on the forward GP's
+noise-free mean and the classifier's calibration.
 
 Determinism: a batch's aims are a function of ``(config, seed, batch)`` and the trials of the earlier
 batches only; the fits run on one BLAS thread; so the number of workers, their completion order and a
@@ -37,6 +62,7 @@ same earlier trials and gets the same aims).
 
 from __future__ import annotations
 
+import itertools
 import math
 import warnings
 from dataclasses import dataclass
@@ -45,7 +71,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.stats import qmc
 from sklearn.exceptions import ConvergenceWarning
-from sklearn.gaussian_process import GaussianProcessRegressor
+from sklearn.gaussian_process import GaussianProcessClassifier, GaussianProcessRegressor
 from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
 from threadpoolctl import threadpool_limits
 
@@ -53,8 +79,18 @@ from insertkit.config import Config
 from insertkit.errors import DataError
 from insertkit.learning.contact_filter import contact_trials
 from insertkit.learning.models import MIN_TRAIN_POINTS, MisalignmentModel
+from insertkit.learning.models.inputs import model_inputs
 
-__all__ = ["ACTIVE_KEY", "ActivePlan", "active_batches", "initial_aims", "plan_batch", "sobol_aims"]
+__all__ = [
+    "ACTIVE_KEY",
+    "ActivePlan",
+    "active_batches",
+    "initial_aims",
+    "loo_sign_correct",
+    "plan_batch",
+    "sobol_aims",
+    "stratified_accuracy",
+]
 
 #: separates the active planner's draws (Sobol scrambles, model seeds) from every trial's stream
 ACTIVE_KEY = 0xAC71
@@ -64,6 +100,9 @@ REPULSION_FRACTION = 0.05
 #: one aim in this many of each batch goes where no trial has been (the candidate farthest from every aim
 #: tried), so a region that the forward GP gets wrong, and the score therefore misses, is still visited
 EXPLORE_EVERY = 4
+#: lower edges of the strata of the distance to the axis, |d_j| / R, of the accuracy estimate: finest where the
+#: error rate changes (every wrong call of a 40-trial model lies below 0.1 R), one stratum for the easy rest
+LOO_STRATA = (0.0, 0.02, 0.05, 0.1, 0.2, 0.4)
 
 
 @dataclass(frozen=True)
@@ -72,19 +111,22 @@ class ActivePlan:
 
     Attributes:
         aims: (k, 2) the misalignments d to introduce (m), in trial-index order.
-        accuracy: (2,) the estimated direction accuracy per axis of the model fitted on the earlier
-            trials: the share of the uniform candidates whose direction it reads right from the forward
-            GP's wrench (``P_j > 1/2`` where ``c_j > 0``), or None (space-filling batch: too few contact
-            trials for a model).
+        accuracy: (2,) the estimated direction accuracy per axis, over the uniform region, of the model
+            fitted on the earlier trials: the stratified leave-one-out estimate (module docstring,
+            :func:`stratified_accuracy`), or None (space-filling batch: too few contact trials for a model).
         n_model: contact trials the planning model was fitted on (0: none).
-        expected_accuracy: (2,) ``1 - mean e_j``: the same average of the classifiers' own probability
-            of the right sign (lower: a young GP classifier's probabilities are far from 0 and 1).
+        expected_accuracy: (2,) ``1 - mean e_j`` over the uniform candidates: the classifiers' own
+            probability of the right sign at the forward GP's wrench (lower: a young GP classifier's
+            probabilities are far from 0 and 1).
+        forward_accuracy: (2,) the share of the uniform candidates whose direction the model reads right
+            from the forward GP's wrench (``P_j > 1/2`` where ``c_j > 0``).
     """
 
     aims: NDArray[np.float64]
     accuracy: NDArray[np.float64] | None
     n_model: int
     expected_accuracy: NDArray[np.float64] | None = None
+    forward_accuracy: NDArray[np.float64] | None = None
 
 
 def active_batches(n_trials: int, initial: int, batch: int) -> list[range]:
@@ -178,17 +220,91 @@ def plan_batch(
     model_seed = int(np.random.default_rng(_stream(seed, 2, batch)).integers(2**31 - 1))
     try:
         with threadpool_limits(limits=1, user_api="blas"):  # bit-reproducible, as the model's own fit
-            model = MisalignmentModel(config.model, random_state=model_seed).fit(wc, dc)
+            # the model `insertkit train` would fit on these trials: the estimate is of the model delivered
+            model = MisalignmentModel(config.model, random_state=config.seed).fit(wc, dc)
             w_hat = _ForwardModel(dc, wc, radius, model_seed).predict(cand)
             _, _, prob = model.predict(w_hat)
+            ok = loo_sign_correct(model, wc, dc)
     except DataError:  # e.g. a degenerate wrench set: keep filling space
         return ActivePlan(_select(np.ones(len(cand)), cand, d_arr, k, radius), None, len(dc))
     wrong = np.where(cand > 0, 1.0 - prob, prob)
-    accuracy = ((prob > 0.5) == (cand > 0)).mean(axis=0)
     n_explore = k // EXPLORE_EVERY
-    aims = _select(wrong.max(axis=1), cand, d_arr, k - n_explore, radius)
+    aims = _select(wrong.max(axis=1), cand, d_arr, k - n_explore, radius, mirror_axis=wrong.argmax(axis=1))
     aims = np.vstack([aims, _farthest(cand, np.vstack([d_arr, aims]), n_explore)])
-    return ActivePlan(aims, accuracy, len(dc), 1.0 - wrong.mean(axis=0))
+    return ActivePlan(
+        aims,
+        stratified_accuracy(ok, dc, cand, radius),
+        len(dc),
+        expected_accuracy=1.0 - wrong.mean(axis=0),
+        forward_accuracy=((prob > 0.5) == (cand > 0)).mean(axis=0),
+    )
+
+
+def loo_sign_correct(model: MisalignmentModel, wrench: NDArray[np.float64], d: NDArray[np.float64]) -> NDArray[np.bool_]:
+    """(N, 2) bool: whether each training trial's sign per axis is read right by the model's classifier
+    conditioned on the other N - 1 trials (the fitted hyperparameters kept; exact Laplace GPC, N fits of
+    O(N^3) per axis). A trial whose removal leaves one side of an axis empty counts as wrong (the model
+    would have no evidence for that side).
+
+    Args:
+        model: a fitted exact-GP :class:`MisalignmentModel` (at most ``model.max_train_points`` trials).
+        wrench: (N, 6) the trials it was fitted on (N, N*m). d: (N, 2) their misalignments (m).
+    """
+    est = model.lateral_
+    if est.is_sparse:
+        raise DataError("the leave-one-out estimate needs the exact GP (an active collection's few trials)")
+    z = est.scaler_.transform(model_inputs(np.asarray(wrench, dtype=float), est.moment_transform))
+    labels = (np.asarray(d) > 0).astype(np.int64)
+    ok = np.zeros(labels.shape, dtype=bool)
+    everyone = np.arange(len(z))
+    for j in range(labels.shape[1]):
+        kernel = est.classifiers_[j].base_estimator_.kernel_
+        for i in everyone:
+            keep = everyone != i
+            if labels[keep, j].min() == labels[keep, j].max():
+                continue
+            clf = GaussianProcessClassifier(kernel, optimizer=None).fit(z[keep], labels[keep, j])
+            p = clf.predict_proba(z[i : i + 1])[0, list(clf.classes_).index(1)]
+            ok[i, j] = (p > 0.5) == bool(labels[i, j])
+    return ok
+
+
+def stratified_accuracy(
+    correct: ArrayLike, d: ArrayLike, cand: ArrayLike, radius: float, strata: tuple[float, ...] = LOO_STRATA
+) -> NDArray[np.float64]:
+    """(2,) direction accuracy per axis over the region from per-trial calls, stratified by the distance
+    to the axis (module docstring): ``1 - sum_b m_b r_{b,j}``.
+
+    Args:
+        correct: (N, 2) bool, whether each trial's sign was read right (:func:`loo_sign_correct`).
+        d: (N, 2) the trials' misalignments (m). cand: (M, 2) uniform aims over the region (m), whose
+            shares of each stratum are the weights ``m_b``. radius: R (m).
+        strata: the strata's lower edges of ``|d_j| / R`` (the last one open above).
+    """
+    ok = np.asarray(correct, dtype=bool)
+    t_all, tc_all = np.abs(np.asarray(d, dtype=float)) / radius, np.abs(np.asarray(cand, dtype=float)) / radius
+    edges = np.array([*strata, np.inf])
+    acc = np.ones(t_all.shape[1])
+    for j in range(t_all.shape[1]):
+        t, tc = t_all[:, j], tc_all[:, j]
+        rates: list[float | None] = []
+        for lo, hi in itertools.pairwise(edges):
+            inside = (t >= lo) & (t < hi)
+            rates.append(float((~ok[inside, j]).mean()) if inside.any() else None)
+        filled = _fill_from_inside(rates)
+        share = np.array([np.mean((tc >= lo) & (tc < hi)) for lo, hi in itertools.pairwise(edges)])
+        acc[j] = 1.0 - float(share @ filled)
+    return acc
+
+
+def _fill_from_inside(rates: list[float | None]) -> NDArray[np.float64]:
+    """Each empty stratum's rate from its nearest filled neighbour closer to the axis (else farther)."""
+    out = np.zeros(len(rates))
+    for b, r in enumerate(rates):
+        inner = [v for v in rates[:b] if v is not None]
+        outer = [v for v in rates[b + 1 :] if v is not None]
+        out[b] = r if r is not None else (inner[-1] if inner else (outer[0] if outer else 0.0))
+    return out
 
 
 def _farthest(cand: NDArray[np.float64], tried: NDArray[np.float64], k: int) -> NDArray[np.float64]:
@@ -205,17 +321,32 @@ def _farthest(cand: NDArray[np.float64], tried: NDArray[np.float64], k: int) -> 
 
 
 def _select(
-    score: NDArray[np.float64], cand: NDArray[np.float64], tried: NDArray[np.float64], k: int, radius: float
+    score: NDArray[np.float64],
+    cand: NDArray[np.float64],
+    tried: NDArray[np.float64],
+    k: int,
+    radius: float,
+    mirror_axis: NDArray[np.intp] | None = None,
 ) -> NDArray[np.float64]:
-    """Greedy batch: the best-scoring candidate, then damp the scores near it (and near every aim tried)."""
+    """Greedy batch: the best-scoring candidate, then damp the scores near it (and near every aim tried).
+
+    With ``mirror_axis`` (M,) (each candidate's axis j*), each pick is followed by its mirror image across
+    that axis (``c_{j*} -> -c_{j*}``) while two aims are left to choose; the scores near both are damped.
+    """
     rho2 = 2.0 * (REPULSION_FRACTION * radius) ** 2
     s = np.array(score, dtype=float)
     for p in tried:
         s *= 1.0 - np.exp(-((cand - p) ** 2).sum(axis=1) / rho2)
-    out = np.empty((k, 2))
-    for i in range(k):
+    out: list[NDArray[np.float64]] = []
+    while len(out) < k:
         j = int(np.argmax(s))  # ties: the lowest index
-        out[i] = cand[j]
-        s *= 1.0 - np.exp(-((cand - cand[j]) ** 2).sum(axis=1) / rho2)
+        picked = [cand[j].copy()]
+        if mirror_axis is not None and len(out) + 2 <= k:
+            twin = cand[j].copy()
+            twin[mirror_axis[j]] = -twin[mirror_axis[j]]
+            picked.append(twin)
+        for p in picked:
+            out.append(p)
+            s *= 1.0 - np.exp(-((cand - p) ** 2).sum(axis=1) / rho2)
         s[j] = -np.inf
-    return out
+    return np.array(out).reshape(k, 2)
