@@ -104,8 +104,8 @@ def test_the_estimate_is_stratified_by_the_distance_to_the_axis() -> None:
     share within 0.02 R), however many trials crowd that band; the y axis, all right, estimates 1."""
     cand = sobol_aims(4096, R, "square", np.random.SeedSequence(3))
     rng = np.random.default_rng(0)
-    mag = np.array([0.03, 0.04, 0.07, 0.08, 0.12, 0.15, 0.25, 0.3, *np.linspace(0.45, 1.0, 12)]) * R
-    far = np.column_stack([mag, rng.uniform(-R, R, len(mag))]) * rng.choice([-1, 1], (len(mag), 2))
+    mag = np.array([0.01, 0.03, 0.04, 0.07, 0.08, 0.12, 0.15, 0.25, 0.3, *np.linspace(0.45, 1.0, 12)]) * R
+    far = np.column_stack([mag[1:], mag[:-1]]) * rng.choice([-1, 1], (len(mag) - 1, 2))  # every stratum of y filled
     for n_band in (4, 40):  # the active trials crowd the band: the estimate does not move
         band = np.column_stack([rng.uniform(-0.02 * R, 0.02 * R, n_band), rng.uniform(-R, R, n_band)])
         d = np.vstack([far, band])
@@ -116,12 +116,17 @@ def test_the_estimate_is_stratified_by_the_distance_to_the_axis() -> None:
         wrong_share = (~ok[len(far) :, 0]).mean()
         assert acc[0] == pytest.approx(1.0 - wrong_share * share, abs=1e-12) and acc[1] == 1.0
         assert 0.985 < acc[0] < 0.995
-    # an empty stratum takes the rate of the nearest filled one closer to the axis (else farther): the
-    # trials at 0.03 R (wrong) and 0.5 R (right) leave every stratum below 0.4 R at the rate 1
+    # a stratum without trials counts as a coin flip: trials at 0.03 R (wrong) and 0.5 R (right) only, so
+    # [0, 0.02), [0.05, 0.1), [0.1, 0.2) and [0.2, 0.4) R are at rate 1/2 and [0.02, 0.05) at 1
     d = np.array([[0.03 * R, 0.5 * R], [-0.03 * R, -0.5 * R], [0.5 * R, 0.5 * R], [-0.5 * R, 0.5 * R]])
     ok = np.array([[False, True], [False, True], [True, True], [True, True]])
     acc = stratified_accuracy(ok, d, cand, R)
-    assert acc[0] == pytest.approx(1.0 - np.mean(np.abs(cand[:, 0]) < 0.4 * R), abs=1e-12)
+    t = np.abs(cand[:, 0]) / R
+    wrong = 0.5 * np.mean(t < 0.4) + 0.5 * np.mean((t >= 0.02) & (t < 0.05))
+    assert acc[0] == pytest.approx(1.0 - wrong, abs=1e-12)
+    # a space-filling start with no trial near the axes is not credited with the bands: below 0.99
+    d = rng.uniform(0.3 * R, R, (12, 2)) * rng.choice([-1, 1], (12, 2))
+    assert (stratified_accuracy(np.ones(d.shape, dtype=bool), d, cand, R) < 0.95).all()
 
 
 def test_leave_one_out_calls_a_mislabelled_trial_wrong() -> None:

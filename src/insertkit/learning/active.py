@@ -46,8 +46,9 @@ distance to the axis ``t = |d_j| / R`` in the strata ``LOO_STRATA``, and
     acc_j = 1 - sum_b m_b * r_{b,j},
 
 with ``r_{b,j}`` the share of the stratum's trials called wrong and ``m_b`` the share of the region
-(the uniform candidates) in the stratum (an empty stratum takes the rate of the nearest stratum
-closer to the axis, the more pessimistic neighbour). Why stratified: the active trials crowd the
+(the uniform candidates) in the stratum; a stratum without trials counts as ``r = 1/2`` (no trial
+there: as far as the trials can tell, a sign call there is a coin flip; the bands near the axes are
+empty after a few space-filling trials, so a young model is not credited with them). Why stratified: the active trials crowd the
 bands, so their plain leave-one-out average is weighted toward the hard aims; the region's own share
 of each distance undoes that sampling, and the distance to the axis is what the error rate depends
 on. The share of the uniform candidates whose direction the model reads right from the forward GP's
@@ -103,6 +104,8 @@ EXPLORE_EVERY = 4
 #: lower edges of the strata of the distance to the axis, |d_j| / R, of the accuracy estimate: finest where the
 #: error rate changes (every wrong call of a 40-trial model lies below 0.1 R), one stratum for the easy rest
 LOO_STRATA = (0.0, 0.02, 0.05, 0.1, 0.2, 0.4)
+#: the error rate of a stratum without trials: a coin flip, the most a sign call can be wrong without evidence
+EMPTY_STRATUM_ERROR = 0.5
 
 
 @dataclass(frozen=True)
@@ -291,20 +294,10 @@ def stratified_accuracy(
         for lo, hi in itertools.pairwise(edges):
             inside = (t >= lo) & (t < hi)
             rates.append(float((~ok[inside, j]).mean()) if inside.any() else None)
-        filled = _fill_from_inside(rates)
+        filled = np.array([EMPTY_STRATUM_ERROR if r is None else r for r in rates])
         share = np.array([np.mean((tc >= lo) & (tc < hi)) for lo, hi in itertools.pairwise(edges)])
         acc[j] = 1.0 - float(share @ filled)
     return acc
-
-
-def _fill_from_inside(rates: list[float | None]) -> NDArray[np.float64]:
-    """Each empty stratum's rate from its nearest filled neighbour closer to the axis (else farther)."""
-    out = np.zeros(len(rates))
-    for b, r in enumerate(rates):
-        inner = [v for v in rates[:b] if v is not None]
-        outer = [v for v in rates[b + 1 :] if v is not None]
-        out[b] = r if r is not None else (inner[-1] if inner else (outer[0] if outer else 0.0))
-    return out
 
 
 def _farthest(cand: NDArray[np.float64], tried: NDArray[np.float64], k: int) -> NDArray[np.float64]:
