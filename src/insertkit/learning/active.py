@@ -2,11 +2,11 @@
 
 The uniform protocol (:mod:`.exploration`, the paper's) draws every misalignment ``d`` at random in
 ``[-R, R]^2``. What the corrective loop needs from the model is the sign of ``d`` per axis, and the
-held-out trials a model gets wrong lie in thin bands around ``d_x = 0`` and ``d_y = 0`` (where the rim
-contact turns over and the wrench is small and ambiguous): on 40 trials, every wrong call lies within
-``0.1 R`` of its axis, most of an axis's wrong calls on the same side of it (the fitted sign boundary
-sits a few per cent of R off the axis). Active exploration spends the trials on either side of the
-axes.
+uniformly drawn test trials a model gets wrong lie in thin bands around ``d_x = 0`` and ``d_y = 0`` (where the rim
+contact turns over and the wrench is small and ambiguous): of 169 wrong calls of 40-trial models
+(24 collections, 3 parts), 163 lie within ``0.1 R`` of their axis and none beyond ``0.22 R``, most of
+an axis's wrong calls on the same side of it (the fitted sign boundary sits a few per cent of R off
+the axis). Active exploration spends the trials on either side of the axes.
 
 A collection of ``exploration.trials`` trials is cut into batches (:func:`active_batches`): the first
 ``exploration.active_initial_trials`` aims are a scrambled Sobol design over the region (space
@@ -102,9 +102,9 @@ REPULSION_FRACTION = 0.05
 #: tried), so a region that the forward GP gets wrong, and the score therefore misses, is still visited
 EXPLORE_EVERY = 4
 #: lower edges of the strata of the distance to the axis, |d_j| / R, of the accuracy estimate: finest where the
-#: error rate changes (every wrong call of a 40-trial model lies below 0.1 R), one stratum for the easy rest
+#: error rate changes (163 of 169 wrong calls of 40-trial models lie below 0.1 R), one stratum for the easy rest
 LOO_STRATA = (0.0, 0.02, 0.05, 0.1, 0.2, 0.4)
-#: the error rate of a stratum without trials: a coin flip, the most a sign call can be wrong without evidence
+#: the error rate of a stratum without trials: a coin flip, since no trial there tells the sign call from a guess
 EMPTY_STRATUM_ERROR = 0.5
 
 
