@@ -53,11 +53,15 @@ PARTS = {
     "bench_ros2_part4": "bench_ros2",
 }
 VARIANTS = {
-    "bench_tight_fit": ("jam realignment gain 1.0", {
-        "bench_tight_fit_gain0.8": "jam realignment gain 0.8",
-        "bench_tight_fit_grid": "clearance and chamfer grid",
+    "bench_tight_fit": ("up to 5 recoveries, realignment gain 1.0", {
+        "bench_tight_fit_gain0.8": "up to 3 recoveries, realignment gain 0.8 (an earlier commit)",
+        "bench_tight_fit_grid": "clearance and chamfer grid, 10 trials (an earlier commit)",
     }),
     "bench_ur_emulator": ("UR-like F/T sensor", {"bench_ur_emulator_ideal_sensor": "ideal F/T sensor"}),
+    "bench_robustness": ("every world and variant, 10 trials per cell", {
+        "bench_robustness_guards": "nominal models, 20 trials per cell, with the stop on a gross step contradiction",
+        "bench_robustness_guards_before": "the same cells before that stop",
+    }),
 }
 
 #: Results files kept in benchmarks/results/ but not drawn: a later measurement replaces their numbers.
