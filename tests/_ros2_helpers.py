@@ -25,11 +25,24 @@ def needs_rclpy() -> None:
         pytest.skip(f"ROS 2 (rclpy) is not installed: pip install 'insertkit[ros2]' ({str(exc).splitlines()[0]})")
 
 
+def ros_domain() -> int:
+    """A ROS domain id in 120-219 for the next ROS 2 test of this process. Under pytest-xdist each worker
+    draws from a block of its own (gw0 120-169, gw1 170-219 with two workers), so two workers of one run
+    never share a domain; inside a block the pid offsets the start, so concurrent runs rarely cross-talk,
+    and the counter gives each test of a worker a new domain."""
+    workers = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))
+    worker = int(os.environ.get("PYTEST_XDIST_WORKER", "gw0").removeprefix("gw"))
+    block = 100 // max(1, workers)
+    if block == 0 or worker >= workers:
+        raise RuntimeError(f"more pytest-xdist workers ({workers}) than the 100 ROS domains 120-219 can give a block each")
+    return 120 + worker * block + (os.getpid() * 7 + next(_DOMAINS)) % block
+
+
 def ros_env() -> dict[str, str]:
-    """The environment of a ROS 2 subprocess: a ROS_DOMAIN_ID of its own (from the pid and a counter, in
-    120-219, so concurrent runs do not cross-talk), discovery on localhost only, this worktree's source."""
+    """The environment of a ROS 2 subprocess: a ROS_DOMAIN_ID of its own (:func:`ros_domain`), discovery
+    on localhost only, this worktree's source."""
     env = dict(os.environ)
-    env["ROS_DOMAIN_ID"] = str(120 + (os.getpid() * 7 + next(_DOMAINS)) % 100)
+    env["ROS_DOMAIN_ID"] = str(ros_domain())
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     env["PYTHONPATH"] = os.pathsep.join([str(SRC), env.get("PYTHONPATH", "")])
     return env

@@ -95,6 +95,7 @@ def test_robot_time_tour_runs_batch_after_batch() -> None:
     assert order[:3] == [0, 2, 1]  # the nearest-neighbour tour inside the first batch
 
 
+@pytest.mark.slow
 def test_tiny_active_collection_resumes_to_the_same_trials(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """14 simulated trials: 8 Sobol, 4 space-filling (too few for a model), 2 planned by the model; an
     interruption after 10 trials and a resume give the uninterrupted collection's aims and readings,

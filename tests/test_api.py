@@ -10,9 +10,12 @@ import doctest
 import inspect
 import typing
 
+import pytest
+
 import insertkit.api as api
 
 
+@pytest.mark.slow
 def test_the_doctests_run_as_written():
     finder = doctest.DocTestFinder()
     tests = {t.name: t for t in finder.find(api)}

@@ -48,6 +48,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+# one pytest-xdist worker runs the whole module: the subprocess_outcomes fixture starts the subprocess cases of
+# every selected test of the session at once, which under several workers would start them on each of them
+pytestmark = pytest.mark.xdist_group("cli_bad_input")
+
 TIMEOUT_S = 120.0  # a rejected input takes about a second; this is the "it started working" alarm
 IN_PROCESS_TIMEOUT_S = 60.0  # the same alarm for a case run in this process (no interpreter start-up)
 ENV = {"COLUMNS": "200", "NO_COLOR": "1", "TERM": "dumb", "MPLBACKEND": "Agg"}

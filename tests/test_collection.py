@@ -150,6 +150,7 @@ def _wait_dead(pids: list[int], timeout_s: float = 5.0) -> list[int]:
     return alive
 
 
+@pytest.mark.slow
 def test_sigkill_mid_run_keeps_finished_trials_and_resumes(tmp_path: Path) -> None:
     """kill -9 the collecting process several times at different moments, then finish."""
     p = tmp_path / "d.h5"

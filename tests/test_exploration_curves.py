@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from insertkit.config import Config
 from insertkit.evaluation.exploration_curves import compare_exploration
@@ -13,6 +14,7 @@ from insertkit.learning.collection import collect
 from insertkit.learning.dataset import read_steady
 
 
+@pytest.mark.slow
 def test_curves_share_the_held_out_trials_beyond_the_active_collection(tmp_path: Path) -> None:
     cfg = Config().with_updates(model={"n_restarts_optimizer": 0, "hyperopt_points": 40})
     uniform = tmp_path / "u.h5"

@@ -6,6 +6,7 @@ import numpy as np
 
 from insertkit.demonstration import Demonstration
 from insertkit.learning.dataset import read_steady
+from insertkit.learning.demonstration import record_demonstration
 from insertkit.learning.models import MisalignmentModel
 
 
@@ -13,8 +14,8 @@ def test_pipeline_writes_every_artefact_and_trains_on_contact_trials(pipeline) -
     d = pipeline.dir
     for name in ("demo.csv", "skill.json", "data.h5", "model/model.json"):
         assert (d / name).exists(), name
-    again = Demonstration.from_csv(d / "demo.csv")
-    np.testing.assert_array_equal(again.positions, pipeline.demo.positions)
+    again = Demonstration.from_csv(d / "demo.csv")  # the fixture's demo was read from this file: compare a new recording
+    np.testing.assert_array_equal(again.positions, record_demonstration(pipeline.config, seed=0).positions)
     data = read_steady(pipeline.data_path)
     assert len(data) == 120
     loaded = MisalignmentModel.load(pipeline.model_dir)

@@ -365,6 +365,7 @@ def test_probe_through_the_real_client(tmp_path: Path) -> None:
         emu.stop()
 
 
+@pytest.mark.slow
 @needs_ur_rtde
 def test_evaluate_error_added_through_the_real_client(tmp_path: Path, pipeline) -> None:  # noqa: ANN001
     # an error-added trial end to end through ur_rtde: the trial's set-up (supervised moves, a tare),
@@ -386,6 +387,7 @@ def test_evaluate_error_added_through_the_real_client(tmp_path: Path, pipeline) 
         emu.stop()
 
 
+@pytest.mark.slow
 @needs_ur_rtde
 def test_collection_survives_the_emulator_killed_and_resumes(tmp_path: Path) -> None:
     from insertkit.learning.dataset import read_steady
