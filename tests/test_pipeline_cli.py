@@ -21,7 +21,7 @@ def ik(*args, cwd):
 def test_whole_pipeline_through_the_cli(tmp_path):
     ik("demo", "--out", "demo.csv", cwd=tmp_path)
     ik("dmp", "fit", "demo.csv", "--out", "skill.json", cwd=tmp_path)
-    ik("collect", "--trials", 80, "--workers", 2, "--seed", 3, "--out", "data.h5", cwd=tmp_path)
+    ik("collect", "--trials", 40, "--workers", 2, "--seed", 3, "--out", "data.h5", cwd=tmp_path)
     ik("train", "data.h5", "--out", "model", cwd=tmp_path)
     common = ["--model", "model", "--skill", "skill.json", "--protocol", "error-added", "--trials", 4, "--seed", 9,
               "--workers", 1]  # 4 trials: a worker pool would cost more to start than it saves

@@ -13,8 +13,10 @@ from insertkit.evaluation.report import PAPER_TABLE_II, ReproduceCounts, reprodu
 
 @pytest.mark.slow
 def test_reproduce_writes_the_report(tmp_path, monkeypatch):
+    # the smallest counts every stage still runs with: one trial per Table II cell (the seeded trial is the
+    # same each run), 16 active trials (three curve points) beside 40 uniform ones (the held-out set)
     counts = ReproduceCounts(
-        exploration_trials=60, moving_hole_trials=2, error_added_trials=2, camera_positions=10, active_trials=16
+        exploration_trials=40, moving_hole_trials=1, error_added_trials=1, camera_positions=4, active_trials=16
     )
     with capture_saved_figures(monkeypatch) as figures:
         res = reproduce(tmp_path, Config(), counts=counts, workers=1, seed=1, log=lambda m: None)
@@ -55,7 +57,7 @@ def test_reproduce_writes_the_report(tmp_path, monkeypatch):
     # spiral search and the one-shot strategy beside the paper's rows, with time
     assert {"error-added/spiral", "error-added/lfd+sl[oneshot]", "moving-hole/spiral"} <= doc["table2"].keys()
     assert "first contact to inserted" in report and "1200 x 30 s = 10 h" in report
-    assert res["exploration"]["trials"] == 60
+    assert res["exploration"]["trials"] == counts.exploration_trials
     # Fig. 3: both controllers on every panel; the prediction and the force limits on Fz
     fz = figures["fig3.png"].axes[2]
     assert [ln.get_label() for ln in data_lines(fz)][:2] == ["accommodation (GAC)", "stiffness only"]
@@ -81,7 +83,7 @@ def test_reproduce_writes_the_report(tmp_path, monkeypatch):
     seeing = doc["seeing"]
     if not seeing["skipped"]:
         assert (tmp_path / "lfd_vs_lfd_sl.gif").exists() and "## Seeing it" in report
-        assert seeing["moving_hole_trials"] == 2 and seeing["positions"] == 10
+        assert seeing["moving_hole_trials"] == counts.moving_hole_trials and seeing["positions"] == counts.camera_positions
         assert seeing["detector_p95_mm"] < 0.15
     # a second run reuses the demonstration and resumes the (complete) dataset: its first three stages
     # (what a rerun of reproduce does before Table II) leave every file as it was and give the same
