@@ -235,7 +235,7 @@ def main(argv: list[str] | None = None) -> None:
 def write(a: argparse.Namespace, argv: list[str] | None, results: dict[str, Any], *, complete: bool) -> None:
     """The results document (``complete`` False: the cells so far of a run still going)."""
     doc_out = {
-        "benchmark": "bench_robustness",
+        "benchmark": a.out.stem,  # the results file names the section (a subset run writes its own file)
         "command": "nice -n 10 python benchmarks/bench_robustness.py " + " ".join(argv if argv is not None else sys.argv[1:]),
         "machine": {"cpu": cpu_name(), "cores": os.cpu_count(), "load_average": list(os.getloadavg())},
         "commit": os.environ.get("INSERTKIT_COMMIT") or _commit(),

@@ -419,7 +419,8 @@ def test_collection_survives_the_emulator_killed_and_resumes(tmp_path: Path) -> 
         if proc.poll() is None:
             proc.kill()
         emu.stop()
-    assert proc.returncode == 2, err[-2000:]
+    # a crash's faulthandler dump ends with a long list of extension modules: show the stacks before it
+    assert proc.returncode == 2, err.split("\nExtension modules:")[0][-6000:]
     lines = [ln for ln in err.strip().splitlines() if ln.startswith("insertkit:")]
     assert len(lines) == 1 and host in lines[0], err[-2000:]
     assert waited < 15.0

@@ -1,7 +1,5 @@
 """``python -m insertkit``: the command line."""
 
-import sys
+from insertkit.cli import run
 
-from insertkit.cli import main
-
-sys.exit(main())
+run()

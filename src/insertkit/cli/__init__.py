@@ -7,6 +7,7 @@ on stderr and exit code 2; usage errors (unknown option, non-number) exit 2 too.
 
 from __future__ import annotations
 
+import os
 import sys
 
 from insertkit.cli._app import app
@@ -75,4 +76,22 @@ def main(argv: list[str] | None = None) -> int:
     return rc if isinstance(rc, int) else 0
 
 
-__all__ = ["app", "main"]
+def run() -> None:
+    """The ``insertkit`` program: :func:`main`, then the process's exit with its code.
+
+    Where a lost UR link left a ur_rtde call blocked in the library's own C++ thread
+    (:func:`insertkit.hardware.ur_rtde.abandoned_interfaces`), the process ends with ``os._exit``
+    after flushing its output: the interpreter's shutdown and the C++ library's static destructors
+    would otherwise free what that thread still uses, and the process could die of a segmentation
+    fault after it had reported the lost link (exit code -11 instead of 2). Every file is closed by
+    then: the commands close their datasets and results before they return."""
+    rc = main()
+    ur = sys.modules.get("insertkit.hardware.ur_rtde")
+    if ur is not None and ur.abandoned_interfaces():
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(rc)
+    sys.exit(rc)
+
+
+__all__ = ["app", "main", "run"]

@@ -80,11 +80,23 @@ RTDE_PORT = 30004
 _FLIP = Rotation.from_euler("x", math.pi)  # peg frame <-> UR TCP frame
 
 
+#: interfaces abandoned to a ur_rtde call that missed its deadline (kept alive, see :func:`_never_free`)
+_ABANDONED: list[Any] = []
+
+
 def _never_free(iface: Any) -> None:
     """Keep ``iface`` alive to the process's end, past interpreter shutdown: a ur_rtde call that missed
     its deadline still runs on it, and its C++ destructor (disconnect, thread joins) would run
     under that call."""
     ctypes.pythonapi.Py_IncRef(ctypes.py_object(iface))
+    _ABANDONED.append(iface)
+
+
+def abandoned_interfaces() -> int:
+    """How many ur_rtde interfaces this process abandoned to a call still blocked in their C++ threads:
+    a process with any should end without running the library's static destructors under them
+    (:func:`insertkit.cli.run` then ends with ``os._exit``)."""
+    return len(_ABANDONED)
 
 
 def _check_reachable(host: str, timeout_s: float) -> None:
@@ -320,8 +332,12 @@ class UrRtdeRobot(Robot):
         self._cmd_p, self._cmd_q = pos, quat
 
     def close(self) -> None:
-        """Stop the arm and the control script, then disconnect both interfaces."""
+        """Stop the arm and the control script, then disconnect both interfaces. After a lost link
+        both are abandoned (:func:`_never_free`) instead of destroyed: their C++ destructors join
+        the library's threads on a dead connection, and the program ends with ``os._exit``
+        (:func:`insertkit.cli.run`) rather than run them."""
         self._halt()
+        lost = not self._link_up()
         for name, iface in (("control", self._c), ("receive", self._r)):
             if iface in self._busy:
                 continue  # a call still runs on it: disconnecting would wait for that call
@@ -329,6 +345,9 @@ class UrRtdeRobot(Robot):
                 self._blocking(f"disconnect ({name})", iface.disconnect, on=iface)
             except Exception:  # noqa: BLE001 - closing must not raise over the original error
                 pass
+            if lost and iface not in self._busy:
+                self._busy.append(iface)
+                _never_free(iface)
 
     # ------------------------------------------------------------------ hand guiding and reach
     def teach_mode(self) -> None:
