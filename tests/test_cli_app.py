@@ -1,6 +1,7 @@
 """Shared CLI pieces: output checks, workers, and `config show`."""
 
 import re
+import sys
 import tomllib
 
 import pytest
@@ -269,3 +270,29 @@ def test_no_help_text_loses_a_bracket_to_rich_markup():
     assert not found
     result = CliRunner().invoke(app, ["calibrate", "--help"], terminal_width=200)
     assert "the [calibration] section" in result.output
+
+
+def test_the_program_ends_without_destructors_only_after_an_abandoned_ur_call(monkeypatch):
+    """insertkit.cli.run: sys.exit with main's code; os._exit (no interpreter shutdown, no C++ static
+    destructors under a ur_rtde thread still blocked) where the ur-rtde backend abandoned an interface."""
+    import types
+
+    import insertkit.cli as cli
+
+    monkeypatch.setattr(cli, "main", lambda: 2)
+    exits: list[int] = []
+
+    def fake_exit(code: int) -> None:
+        exits.append(code)
+        raise SystemExit(f"os._exit({code})")
+
+    monkeypatch.setattr(cli.os, "_exit", fake_exit)
+    fake = types.SimpleNamespace(abandoned_interfaces=lambda: 0)
+    monkeypatch.setitem(sys.modules, "insertkit.hardware.ur_rtde", fake)
+    with pytest.raises(SystemExit) as info:
+        cli.run()
+    assert info.value.code == 2 and exits == []
+    fake.abandoned_interfaces = lambda: 1
+    with pytest.raises(SystemExit):
+        cli.run()
+    assert exits == [2]
