@@ -11,9 +11,9 @@ What it does (base frame, SI units; the tip's height ``z``, the reference's ``z_
 * **Detect** (state ``watch``), only with the tip in the bore (below the bore's top edge, the plate
   surface less the hole chamfer, by ``jam.bore_margin_m``): over the last ``jam.window_s`` the
   reference went down but the tip followed by less than ``jam.progress_fraction`` of it while the
-  contact pushed back with more than ``jam.min_force_n`` (or the noise's floor, :meth:`JamMonitor.set_noise`)
-  (force rising, depth not), or at once when
-  ``F_z`` reaches ``jam.force_fraction`` of the hard force limit.
+  contact pushed back with more than ``jam.min_force_n`` or the noise's floor
+  (:meth:`JamMonitor.set_noise`) (force rising, depth not), or at once when ``F_z`` reaches
+  ``jam.force_fraction`` of the hard force limit.
 * **Recover**, at most ``jam.max_recoveries`` times, each a phase of its own in the trace
   (``PHASE_RECOVER``): *realign* by the measured moment, turning the commanded orientation by
   ``gain * M_tip / K_theta`` (``M_tip`` the contact moment about the tip, ``K_theta`` the wrist's

@@ -117,8 +117,8 @@ def step_discrepancy(
     the region the exploration drew (:func:`in_training_region`, ``R = radius_m``: beyond it the
     regression is not a function of the wrench, so there is nothing to expect). This reading may lie
     outside it: a model that read the cell right put the peg inside, and a reading that says it is
-    farther is itself the disagreement. ``history[-1]``
-    is this reading's attempt, ``history[-2]`` the previous one.
+    farther is itself the disagreement. ``history[-1]`` is this reading's attempt, ``history[-2]``
+    the previous one.
     """
     if len(history) < 2 or prediction.interval95_m is None:
         return None
