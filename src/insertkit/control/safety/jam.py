@@ -71,6 +71,12 @@ class JamAction:
 
 _CONTINUE = JamAction()
 
+#: the realignment turns by the two-point tilt only where the stall's moment is this many times its
+#: noise (1 sigma per component): its direction is then known to about 1 / 3 rad (20 deg), and the
+#: turn leaves at most ~1/3 of the tilt; a moment in the noise points anywhere, and a full turn in a
+#: wrong direction tilts the peg up to twice as far
+DIRECTION_SNR = 3.0
+
 
 class JamMonitor:
     """The detector and its bounded recovery (see the module docstring).
@@ -105,6 +111,19 @@ class JamMonitor:
         self.wedge_seen = False
         self.recovery_ticks = 0
         self._hist: deque[tuple[float, float, float]] = deque(maxlen=self.window + 1)  # (z, z_ref, fz)
+        # the horizontal contact moment about the tip over the same window (N*m): one reading's moment
+        # carries the force noise times the sensor's lever (0.05 N x 60 mm = 3 N*mm against a stall's
+        # 5-10 N*mm), so the realignment reads the window's mean
+        self._mhist: deque[tuple[float, float]] = deque(maxlen=self.window + 1)
+        self._sigma_m: float | None = None  # one reading's moment noise at the tip (N*m), once known
+        self._sigma: NDArray[np.float64] | None = None
+        # the moment's zero: the mean over the approach's free-space readings (the tip above the plate).
+        # The tare averages only ``sensor.tare_samples`` readings, and the lever turns its force error
+        # into ~1 N*mm per axis (0.05 N / sqrt(8) x 60 mm), as large as the signal's direction needs
+        self.z_free = surface_z_m + j.bore_margin_m
+        self._tare_n = config.sensor.tare_samples
+        self._m_free = np.zeros(2)
+        self._n_free = 0
         self._q = np.array([1.0, 0.0, 0.0, 0.0])  # the commanded orientation (w, x, y, z)
         self._q_base = self._q.copy()
         self._z_stall = 0.0
@@ -123,8 +142,11 @@ class JamMonitor:
         j = self.cfg
         if sigma is None or not np.all(np.isfinite(np.asarray(sigma, dtype=float))):
             self.min_force, self.wedge_pull = j.min_force_n, j.wedge_pull_n
+            self._sigma, self._sigma_m = None, None
             return
-        floor = self._z_noise * float(np.max(np.asarray(sigma, dtype=float).reshape(6)[:3]))
+        self._sigma = np.asarray(sigma, dtype=float).reshape(6).copy()
+        self._sigma_m = None  # the lever is known at the next reading
+        floor = self._z_noise * float(np.max(self._sigma[:3]))
         self.min_force, self.wedge_pull = max(j.min_force_n, floor), max(j.wedge_pull_n, floor)
 
     @property
@@ -139,6 +161,13 @@ class JamMonitor:
         w = state.wrench_at_tcp()
         fz = float(w[2])
         self._hist.append((z, z_ref, fz))
+        self._mhist.append((float(w[3]), float(w[4])))
+        if self._sigma is not None and self._sigma_m is None:
+            self._sigma_m = self._moment_noise(state.sensor_offset)
+        if z > self.z_free and self.state == "watch":
+            self._n_free += 1
+            self._m_free[0] += (float(w[3]) - self._m_free[0]) / self._n_free
+            self._m_free[1] += (float(w[4]) - self._m_free[1]) / self._n_free
         if self.state == "watch":
             return self._watch(z, z_ref, fz, w)
         self.recovery_ticks += 1
@@ -173,14 +202,26 @@ class JamMonitor:
         self._pull = False
         self._q = self._q_base.copy()  # the orientation before this recovery: kept while backing off
         if self.k_rot is not None and self.cfg.realign_gain > 0.0:
-            # the turn is measured now (the stall's moment and depth) and made once out of the bore
-            turn = Rotation.from_rotvec(self.cfg.realign_gain * self.upright_turn(w[3:6], self.z_top - z))
+            # the turn is measured now (the stall's moment over the window, and its depth) and made
+            # once out of the bore
+            m = np.mean(np.asarray(self._mhist), axis=0) - self._m_free
+            n_ref = self._n_free if self._n_free else self._tare_n
+            noise = None if self._sigma_m is None else self._sigma_m * math.sqrt(1.0 / len(self._mhist) + 1.0 / n_ref)
+            moment = np.array([m[0], m[1], 0.0])
+            turn = Rotation.from_rotvec(self.cfg.realign_gain * self.upright_turn(moment, self.z_top - z, noise))
             base = Rotation.from_quat(self._q_base, scalar_first=True)
             self._q_base = (turn * base).as_quat(scalar_first=True)
         self.state = "backoff"
         return JamAction(z_ref=self._z_ref, orientation=None, recovering=True)
 
-    def upright_turn(self, moment_tip: NDArray[np.float64], depth_m: float) -> NDArray[np.float64]:
+    def _moment_noise(self, lever: NDArray[np.float64]) -> float:
+        """One reading's noise (1 sigma, N*m) on a horizontal moment about the tip: the sensor's own
+        torque noise and its force noise on the lever ``p_s - p_tcp`` (m), ``M_tip = M_s + r x F``."""
+        assert self._sigma is not None
+        sf, st = float(np.max(self._sigma[:3])), float(np.max(self._sigma[3:5]))
+        return math.hypot(st, sf * float(np.linalg.norm(np.asarray(lever, dtype=float))))
+
+    def upright_turn(self, moment_tip: NDArray[np.float64], depth_m: float, noise_nm: float | None = None) -> NDArray[np.float64]:
         """(3,) rotation vector (rad, base frame) that turns the command so the peg hangs upright.
 
         In the bore the peg's tilt is ``theta = -theta_2 M_hat`` and the wrist's spring holds
@@ -188,12 +229,18 @@ class JamMonitor:
         part), so the turn ``-theta_rest = M / K_theta + theta_2 M_hat``: the spring's deflection plus
         the tilt of two-point contact at this depth ``l`` below the bore's top edge,
         ``theta_2 = (D - d) / l`` (Whitney's ``l theta = c D``), at most the largest tilt that fits.
+
+        The second term takes only the moment's direction, so it is made only where the moment stands
+        out of its noise: ``|M| > DIRECTION_SNR sigma_M`` (``noise_nm`` the 1-sigma noise of each
+        horizontal component, N*m; None: noise unknown, always made). A moment in the noise gives no
+        direction, and a full turn in a random one tilts the peg further.
         """
         m = np.array([moment_tip[0], moment_tip[1], 0.0], dtype=float)
         assert self.k_rot is not None
         turn = m / self.k_rot
         size = float(np.linalg.norm(m))
-        if self.gap is not None and size > 0.0 and depth_m > 0.0:
+        known = noise_nm is None or size > DIRECTION_SNR * noise_nm
+        if self.gap is not None and size > 0.0 and depth_m > 0.0 and known:
             turn += min(self.gap / depth_m, self.max_tilt, math.radians(self.cfg.max_tilt_deg)) * m / size
         return turn
 
@@ -244,11 +291,13 @@ class JamMonitor:
         if z < self._z_stall - 0.2 * self.cfg.backoff_m:
             self.state = "watch"
             self._hist.clear()
+            self._mhist.clear()
             return JamAction(z_ref=self._z_ref, orientation=q if q is None else self._q_base, recovering=True)
         if self._z_ref < self._z_stall - self.cfg.backoff_m:
             # the reference is well below the stall and the tip did not follow: stalled again
             self.state = "watch"
             self._hist.clear()
+            self._mhist.clear()
         return JamAction(z_ref=self._z_ref, orientation=q, recovering=True)
 
 
