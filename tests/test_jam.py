@@ -106,6 +106,61 @@ def test_the_force_floors_scale_with_the_measured_noise() -> None:
     assert (noisy.min_force, noisy.wedge_pull) == (CFG.jam.min_force_n, CFG.jam.wedge_pull_n)
 
 
+def _turn_after_a_stall(mon: JamMonitor, free_moment: tuple[float, float], stall_moment: tuple[float, float]) -> np.ndarray:
+    """Run ``mon`` through 60 free-space readings above the plate with ``free_moment`` and a stall in
+    the bore with ``stall_moment`` (N*m, about the tip, base frame), sensor 60 mm above the tip; the
+    realignment's turn (rotation vector, rad) once it is made out of the bore."""
+    step = CFG.accommodation.approach_speed_m_s / 280
+    lever = np.array([0.0, 0.0, 0.06])
+
+    def st(z: float, fz: float, m: tuple[float, float]) -> RobotState:
+        w = np.array([0.0, 0.0, fz, m[0], m[1], 0.0])
+        return RobotState(0.0, 0, np.array([0.0, 0.0, z]), np.array([1.0, 0, 0, 0]), w, np.array([0.0, 0.0, z]),
+                          sensor_offset=lever)
+
+    for k in range(60):
+        mon.update(st(2e-3 - k * step, 0.0, free_moment), 2e-3 - (k + 1) * step)
+    for k in range(100):
+        if mon.update(st(-2e-3, 3.0 + 0.05 * k, stall_moment), -2e-3 - k * step).recovering:
+            break
+    assert mon.recoveries == 1
+    turn = None
+    for _ in range(400):
+        a = mon.update(st(-2e-3, 0.5, free_moment), 0.0)
+        if a.orientation is not None:
+            turn = a.orientation
+        if mon.state == "redescend":
+            break
+    assert turn is not None
+    return Rotation.from_quat(turn, scalar_first=True).as_rotvec()
+
+
+def test_the_realignment_reads_the_moment_against_the_approach_in_free_space() -> None:
+    """A bias common to every reading (the tare's force error times the sensor's lever) drops out:
+    the turn follows the stall's moment less the free-space moment, not the reading itself."""
+    sigma = np.array([0.05, 0.05, 0.05, 5e-4, 5e-4, 5e-4])  # the default sensor's noise
+    bias, true = (0.004, -0.003), (-0.01, 0.0)
+    mon = JamMonitor(CFG, period_s=1 / 280, surface_z_m=0.0)
+    mon.set_noise(sigma)
+    turn = _turn_after_a_stall(mon, bias, (bias[0] + true[0], bias[1] + true[1]))
+    expected = CFG.jam.realign_gain * (0.01 / K_ROT + 4e-5 / 1.5e-3)
+    assert turn == pytest.approx([-expected, 0.0, 0.0], abs=1e-9)
+
+
+def test_a_moment_within_its_noise_turns_by_the_wrist_deflection_only() -> None:
+    """With the default sensor's noise on a 60 mm lever (3 N*mm a reading, ~0.6 N*mm on the
+    window's mean less the approach's), a 1 N*mm moment gives no direction: the turn is M / K_theta,
+    without the two-point tilt (D - d) / depth in that direction; a quiet sensor takes both."""
+    small = (0.001, 0.0)
+    noisy = JamMonitor(CFG, period_s=1 / 280, surface_z_m=0.0)
+    noisy.set_noise(np.array([0.05, 0.05, 0.05, 5e-4, 5e-4, 5e-4]))
+    assert _turn_after_a_stall(noisy, (0.0, 0.0), small) == pytest.approx([0.001 / K_ROT, 0.0, 0.0], abs=1e-12)
+    quiet = JamMonitor(CFG, period_s=1 / 280, surface_z_m=0.0)
+    quiet.set_noise(np.full(6, 1e-6))
+    expected = CFG.jam.realign_gain * (0.001 / K_ROT + 4e-5 / 1.5e-3)
+    assert _turn_after_a_stall(quiet, (0.0, 0.0), small) == pytest.approx([expected, 0.0, 0.0], abs=1e-9)
+
+
 def test_the_force_limit_fraction_is_a_stall_at_once() -> None:
     mon = JamMonitor(CFG, period_s=1 / 280, surface_z_m=0.0)
     act = mon.update(_state(-2e-3, 0.6 * CFG.safety.force_limit_n), -2.1e-3)

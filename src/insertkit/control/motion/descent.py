@@ -468,6 +468,7 @@ class _Descent:
         self.z_ref = float(plan.ref[0, 2])
         self.xr6 = np.zeros(6)
         self.xr6[:3] = plan.ref[0]
+        self.xy_shift = np.zeros(2)  # the jam recoveries' shifts of the horizontal reference (m)
 
     def _set_noise(self, sigma: NDArray[np.float64]) -> None:
         """The noise measured in free space scales the supervisor's and the jam monitor's thresholds."""
@@ -521,12 +522,23 @@ class _Descent:
         else:
             self.z_ref -= p.step_td if slow else (p.step_free if self.z_ref >= p.z_slow else p.step_z)
             self.xr6[:2] = p.ref[-1, :2]
-        if self.jam_act is not None and self.jam_act.z_ref is not None:
-            self.z_ref = self.jam_act.z_ref
+        if self.jam_act is not None:
+            if self.jam_act.xy_shift is not None:
+                self.xy_shift += self.jam_act.xy_shift
+            if self.jam_act.z_ref is not None:
+                self.z_ref = self.jam_act.z_ref
+        self.xr6[:2] += self.xy_shift
 
     def _command(self, wb: NDArray[np.float64]) -> None:
         """The law's command for the reference; a jam realignment turns the peg by the measured moment."""
         self.xr6[2] = self.z_ref
+        if self.jam_act is not None and self.jam_act.recovering:
+            # a recovery holds the horizontal command where the bore held the tip (the stall's shift):
+            # out of the bore the tared reading carries the turned tool's weight (m g times the turn),
+            # which the lateral accommodation would integrate into a drift off the bore
+            wb = wb.copy()
+            wb[0:2] = 0.0
+            wb[3:6] = 0.0
         target = self.ctrl.update(self.xr6, wb)[:3]
         if self.jam_act is not None and self.jam_act.orientation is not None:
             self.robot.command(target, self.jam_act.orientation)

@@ -61,12 +61,15 @@ class JamAction:
         orientation: (4,) quaternion (w, x, y, z) to command, or None: keep the current one.
         recovering: this tick belongs to a recovery (the trace's ``PHASE_RECOVER``).
         stop: end the descent with this reason (``wedged`` or ``jammed``), or None.
+        xy_shift: (2,) a shift to make once, and keep, in the descent's horizontal reference (m, base
+            frame), or None.
     """
 
     z_ref: float | None = None
     orientation: NDArray[np.float64] | None = None
     recovering: bool = False
     stop: Reason | None = None
+    xy_shift: NDArray[np.float64] | None = None
 
 
 _CONTINUE = JamAction()
@@ -169,7 +172,14 @@ class JamMonitor:
             self._m_free[0] += (float(w[3]) - self._m_free[0]) / self._n_free
             self._m_free[1] += (float(w[4]) - self._m_free[1]) / self._n_free
         if self.state == "watch":
-            return self._watch(z, z_ref, fz, w)
+            act = self._watch(z, z_ref, fz, w)
+            if act.recovering and self.state == "backoff":
+                # the tip held by the bore is over it; out of the bore the peg goes where it is
+                # commanded, which the contact's lateral push and the accommodation moved off it (on a
+                # sharp hole, beyond the clearance: the rim then lands on the edge)
+                shift = np.asarray(state.position[:2], dtype=float) - np.asarray(state.commanded_position[:2], dtype=float)
+                act = JamAction(z_ref=act.z_ref, orientation=act.orientation, recovering=True, xy_shift=shift)
+            return act
         self.recovery_ticks += 1
         if self.state == "backoff":
             return self._backoff(z, fz)
