@@ -19,9 +19,16 @@ What it does (base frame, SI units; the tip's height ``z``, the reference's ``z_
   ``gain * M_tip / K_theta`` (``M_tip`` the contact moment about the tip, ``K_theta`` the wrist's
   rotational stiffness, plus the tilt of two-point contact at the stall's depth: the turn that lets
   the peg hang upright, :meth:`JamMonitor.upright_turn`; measured at the stall, made out of the
-  bore over a short ramp (``realign``); a rigid wrist skips it); *back off* first (``backoff``:
-  the reference rises at the approach speed to ``jam.backoff_m`` above the bore's top edge, out of
-  the bore); then *re-descend* (``redescend``) with a small compliant
+  bore over a short ramp (``realign``); a rigid wrist skips it). The moment is the mean over the
+  stall's window less the mean over the approach's free-space readings (the tip above the plate):
+  a single reading carries the force noise times the sensor's lever, and the tare's own force
+  error times that lever is a bias of the same size as the signal; the two-point tilt, which takes
+  only the moment's direction, is turned only where that moment is ``DIRECTION_SNR`` times its
+  noise. *Back off* first (``backoff``: the reference rises at the approach speed to
+  ``jam.backoff_m`` above the bore's top edge, out of the bore); the horizontal reference moves
+  once to where the bore held the tip at the stall and the horizontal command holds there for the
+  whole recovery (no lateral accommodation: out of the bore the reading carries the turned tool's
+  weight). Then *re-descend* (``redescend``) with a small compliant
   wiggle of the orientation (``jam.wiggle_deg``, ``jam.wiggle_hz``, two axes in quadrature, for
   ``jam.wiggle_s``) until the tip is below where it stalled.
 * **Wedged or jammed**: a back-off in which the contact pulls the peg down by more than
