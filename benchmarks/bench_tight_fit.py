@@ -29,8 +29,15 @@ no lateral error, tilt about y only, bisection to 0.02 deg) against Whitney's we
 (insertkit.sim.contact.whitney.wedging_tilt) for the target part at mu 0.16, 0.3, 0.47, and the
 simulation's speed in the bore (simulated s per CPU s, one core).
 
-What this is not: the learning loop's attempts before the final descent (their camera error, the
-reading and the correction steps) are not run here; the aim error above stands for what they leave.
+What the trials above are not: the learning loop's attempts before the final descent (their camera
+error, the reading and the correction steps) are not run there; the aim error stands for what they
+leave. ``--loop-trials N`` runs the whole loop instead: the pipeline (demonstration, DMP,
+``--loop-exploration-trials`` exploration trials, the GP model) on the target's cell with the grasp
+tilt (+-1.5 deg about x and y, redrawn every trial) and the friction (0.16-0.47) drawn per trial by
+``[variability]`` (:data:`LOOP_VARIABILITY`), then N LfD+SL trials of the paper's "error-added"
+protocol (camera error uniform in [-R, R]^2), each with the true contact force tracked over every
+physics substep (``--target-trials 0 --baseline-trials 0 --skip-grid --skip-stopping-tilt
+--loop-trials 1000 --json benchmarks/results/bench_tight_fit_loop.json``).
 """
 
 from __future__ import annotations
@@ -206,6 +213,9 @@ def main() -> None:
     parser.add_argument("--max-recoveries", type=int, default=None, help="jam.max_recoveries (default: the config's)")
     parser.add_argument("--skip-grid", action="store_true")
     parser.add_argument("--skip-stopping-tilt", action="store_true")
+    parser.add_argument("--loop-trials", type=int, default=0, help="the whole loop, error-added trials (0: not run)")
+    parser.add_argument("--loop-exploration-trials", type=int, default=200)
+    parser.add_argument("--loop-work", type=Path, default=None, help="the loop's pipeline files (default: a temporary dir)")
     parser.add_argument("--json", type=Path, default=ROOT / "benchmarks" / "results" / "bench_tight_fit.json")
     args = parser.parse_args()
     t0, c0 = time.perf_counter(), os.times()
@@ -257,6 +267,20 @@ def main() -> None:
         print(f"mu {mu}: a straight insertion stops from {st} deg; Whitney's wedging tilt "
               f"{row['whitney_wedging_tilt_deg']:.3f} deg (c/mu {row['small_angle_c_over_mu_deg']:.3f})", flush=True)
     save()
+    if args.loop_trials:
+        import tempfile
+
+        with tempfile.TemporaryDirectory(prefix="tight_loop_") as tmp:
+            work = args.loop_work if args.loop_work is not None else Path(tmp)
+            res["loop"] = run_loop(args.loop_trials, exploration_trials=args.loop_exploration_trials, seed=args.seed,
+                                   workers=args.workers, work_dir=work)
+        r = res["loop"]
+        print(f"{r['label']}: {r['inserted']}/{r['trials']} (Wilson {r['wilson95'][0]:.3f}-{r['wilson95'][1]:.3f}); "
+              f"{r['reasons']}; attempts mean {r['attempts_mean']:.2f}; robot time median {r['robot_time_median_s']:.2f} s; "
+              f"jam recoveries in {r['trials_with_jam_recovery']} trials; true peak |F| median/max "
+              f"{r['peak_force_median_n']:.2f}/{r['peak_force_max_n']:.2f} N, >= 30 N: {r['trials_at_or_over_30n']}",
+              flush=True)
+        save()
     if not args.skip_grid and args.grid_trials:
         res["grid"] = []
         for clearance in (0.02e-3, 0.035e-3, 0.05e-3):
@@ -274,6 +298,89 @@ def main() -> None:
     save()
     print(f"wall {out['wall_s']:.0f} s, CPU {out['cpu_s']:.0f} s; load {os.getloadavg()[0]:.1f}")
     print(f"wrote {args.json}")
+
+
+#: the whole loop's per-trial draws on the target's cell (``--loop-trials``): the target's grasp tilt and friction
+LOOP_VARIABILITY: dict[str, Any] = {"grasp_tilt_deg": (-1.5, 1.5), "friction": (0.16, 0.47)}
+
+_LOOP: dict[str, Any] = {}
+
+
+def _loop_init(config_toml: str, model_dir: str, skill_path: str) -> None:
+    from insertkit.evaluation.protocols import _WORKER, _init_worker
+
+    _init_worker(config_toml, model_dir, skill_path)
+    _LOOP.update(_WORKER)
+
+
+def _loop_trial(job: tuple[int, int]) -> tuple[dict[str, Any], float]:
+    """One LfD+SL "error-added" trial as ``insertkit evaluate`` runs it (the same robot, world and
+    draws), the simulator's true contact force tracked over every physics substep:
+    ``(TrialOutcome.as_dict(), peak |F| (N))``."""
+    from insertkit.evaluation.protocols import _PROTOCOL_ID, run_trial
+    from insertkit.robot import SubstepForcePeak
+    from insertkit.robots import draw_world, make_trial_robot
+
+    seed, trial = job
+    held: list[Any] = []
+
+    def factory(config: Config, sensor_seed: int) -> Any:
+        world = draw_world(config, seed=seed, stream=_PROTOCOL_ID["error-added"], trial=trial)
+        robot = make_trial_robot(config, seed=sensor_seed, fault_seed=sensor_seed ^ 0x5EED, world=world)
+        if isinstance(robot, SubstepForcePeak):
+            robot.track_substep_peak()
+            held.append(robot)
+        return robot
+
+    o = run_trial(_LOOP["config"], model=_LOOP["model"], skill=_LOOP["skill"], protocol="error-added",
+                  controller="lfd+sl", seed=seed, trial=trial, robot_factory=factory)
+    return o.as_dict(), float(held[0].substep_peak_force_n) if held else float("nan")
+
+
+def run_loop(trials: int, *, exploration_trials: int, seed: int, workers: int, work_dir: Path) -> dict[str, Any]:
+    """The whole learning loop on the target's cell (see the module docstring): its summary."""
+    from insertkit.evaluation.pipeline import build_pipeline
+    from insertkit.executors import ProcessExecutor
+
+    cfg = load_config(TARGET_PART).with_updates(variability=LOOP_VARIABILITY)
+    t0, c0 = time.perf_counter(), time.process_time()
+    art = build_pipeline(cfg, out_dir=work_dir, exploration_trials=exploration_trials, workers=workers, seed=seed)
+    print(f"  pipeline: {art.training_trials} training trials, {time.perf_counter() - t0:.0f} s wall", flush=True)
+    got: list[tuple[dict[str, Any], float]] = []
+    t1 = time.perf_counter()
+    init = (cfg.to_toml(), str(art.model_dir), str(art.skill_path))
+    runner = ProcessExecutor(max(1, workers))
+    for k, g in enumerate(runner.map_unordered(_loop_trial, [(seed, i) for i in range(trials)], initializer=_loop_init,
+                                               initargs=init)):
+        got.append(g)
+        if (k + 1) % max(1, trials // 10) == 0:
+            el = time.perf_counter() - t1
+            print(f"  loop: {k + 1}/{trials} ({el:.0f} s, ETA {el / (k + 1) * (trials - k - 1):.0f} s)", flush=True)
+    got.sort(key=lambda g: g[0]["trial"])
+    per, peaks = [g[0] for g in got], [g[1] for g in got]
+    ok = sum(o["success"] for o in per)
+    lo, hi = wilson_interval(ok, len(per))
+    reasons: dict[str, int] = {}
+    for o in per:
+        reasons[o["reason"]] = reasons.get(o["reason"], 0) + 1
+    c2i = [o["contact_to_inserted_s"] for o in per if o["contact_to_inserted_s"] is not None]
+    rec = [o["phases_s"].get("jam_recovery", 0.0) for o in per]
+    return {
+        "label": "8.04 mm, whole loop, error-added", "trials": len(per), "inserted": ok, "wilson95": [lo, hi],
+        "reasons": reasons, "exploration_trials": exploration_trials, "training_trials": art.training_trials,
+        "variability": {k: list(v) for k, v in LOOP_VARIABILITY.items()},
+        "attempts_mean": statistics.fmean(o["attempts"] for o in per),
+        "robot_time_median_s": statistics.median(o["robot_time_s"] for o in per),
+        "contact_to_inserted_median_s": statistics.median(c2i) if c2i else None,
+        "trials_with_jam_recovery": sum(r > 0.0 for r in rec),
+        "jam_recovery_s_median_of_recovered": statistics.median([r for r in rec if r > 0.0] or [0.0]),
+        "max_sensed_force_n": max(o["max_force_n"] for o in per),
+        "peak_force_max_n": float(np.nanmax(peaks)), "peak_force_median_n": float(np.nanmedian(peaks)),
+        "trials_at_or_over_30n": int(sum(p >= 30.0 for p in peaks)),
+        "failures": [{"trial": o["trial"], "reason": o["reason"], "attempts": o["attempts"],
+                      "estimate_error_m": o["estimate_error_m"]} for o in per if not o["success"]][:20],
+        "wall_s": time.perf_counter() - t0, "pipeline_cpu_s_this_process": time.process_time() - c0,
+    }  # fmt: skip
 
 
 def _print(r: dict[str, Any]) -> None:

@@ -218,3 +218,23 @@ def test_the_config_refuses_a_two_point_bore_it_cannot_simulate() -> None:
                          "geometry": {"shape": "rectangular", "peg_size_m": [0.016, 0.008], "hole_size_m": [0.0164, 0.0084]}})
     with pytest.raises(ConfigError, match="grasp_tilt_deg needs a compliant wrist"):
         validate_config({"robot": {"grasp_tilt_deg": [1.0, 0.0]}})
+
+
+@pytest.mark.parametrize("offset_mm", [0.56, 0.66])
+def test_a_rim_landing_on_the_flat_top_at_the_opening_rests_there(offset_mm: float) -> None:
+    """A sharp peg whose rim lands on the flat top just outside a chamfered opening (radius
+    b + c_h + 0.04 / 0.14 mm: within the plate-top face law's 0.2 mm edge break, which cannot reach the
+    flat top there) rests on it, carried by the bore's rim contact, at the descent's own force; it
+    does not fall into the cone (it did, 0.14 mm, and struck 310 N when the bore took it there)."""
+    from insertkit.control.motion.descent import run_descent
+
+    cfg = _config(mu=0.3, chamfer=5e-4, k_rot=20.0).with_updates(accommodation={"axes": ["x", "y", "z"]})
+    robot = MujocoRobot(cfg, seed=1)
+    aim = offset_mm * 1e-3 * np.array([math.cos(2.0), math.sin(2.0)])
+    robot.reset((aim[0], aim[1], cfg.descent.hover_height_m))
+    robot.tare()
+    robot.track_substep_peak()
+    res = run_descent(robot, cfg, target_xy=aim, max_duration_s=3.0)
+    assert not res.inserted
+    assert robot.tip_position[2] > -2e-5  # on the flat top, sunk microns, not down the cone
+    assert robot.substep_peak_force_n < 20.0

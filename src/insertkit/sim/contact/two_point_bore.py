@@ -60,7 +60,7 @@ from insertkit.config import Config
 from insertkit.errors import ConfigError
 from insertkit.sim.contact.body import PegBody
 from insertkit.sim.contact.foundation import ElasticFoundation
-from insertkit.sim.contact.law import SQRT1_2
+from insertkit.sim.contact.law import SQRT1_2, effective_peg_chamfer
 from insertkit.sim.contact.solvers import Contact
 
 __all__ = ["BoreContact", "BoreParams", "ContactPoint", "TwoPointBore"]
@@ -126,11 +126,12 @@ def check_applies(config: Config) -> None:
     if g.shape != "round":
         raise ConfigError("sim.bore_contact = 'two_point' models round parts (geometry.shape = 'round')")
     if g.peg_chamfer_m > 0.0:
-        raise ConfigError("sim.bore_contact = 'two_point' models a sharp peg (geometry.peg_chamfer_m = 0); "
-                          "put the lead-in on the hole (geometry.hole_chamfer_m)")
+        raise ConfigError(
+            "sim.bore_contact = 'two_point' models a sharp peg (geometry.peg_chamfer_m = 0); "
+            "put the lead-in on the hole (geometry.hole_chamfer_m)"
+        )
     if config.robot.rotational_stiffness_nm_per_rad is None:
-        raise ConfigError("sim.bore_contact = 'two_point' needs a compliant wrist "
-                          "(robot.rotational_stiffness_nm_per_rad)")
+        raise ConfigError("sim.bore_contact = 'two_point' needs a compliant wrist (robot.rotational_stiffness_nm_per_rad)")
     if config.robot.backend != "point":
         raise ConfigError("sim.bore_contact = 'two_point' is built for the point robot (robot.backend = 'point')")
 
@@ -167,6 +168,9 @@ class TwoPointBore:
         self.params = params
         p = params
         self._a, self._b, self._ch = p.peg_radius, p.hole_radius, p.hole_chamfer
+        # the plate top's face law breaks a sharp peg's edge against a chamfered hole
+        # (law.effective_peg_chamfer): its face cannot touch the flat top within this much of the opening
+        self._band = effective_peg_chamfer(0.0, p.hole_chamfer)
         self._mu = p.friction
         self._dt = p.timestep
         self._inv_m = 1.0 / p.moving_mass
@@ -183,8 +187,17 @@ class TwoPointBore:
         self.last_normal_force = 0.0
 
     # ------------------------------------------------------------------ geometry
-    def _rim_point(self, tx: float, ty: float, tz: float, ex: float, ey: float, u1: tuple[float, float, float],
-                   u2: tuple[float, float, float], phi: float) -> tuple[float, float, float, float, float, float]:
+    def _rim_point(
+        self,
+        tx: float,
+        ty: float,
+        tz: float,
+        ex: float,
+        ey: float,
+        u1: tuple[float, float, float],
+        u2: tuple[float, float, float],
+        phi: float,
+    ) -> tuple[float, float, float, float, float, float]:
         """Rim point at angle ``phi``: ``(x, y, z, rho, rx_h, ry_h)`` (rho and the unit radial direction)."""
         a = self._a
         c, s = math.cos(phi), math.sin(phi)
@@ -210,9 +223,13 @@ class TwoPointBore:
                 best, kind = d_cone, "cone"
         return best, kind
 
-    def rim_contact(self, tip: tuple[float, float, float], u1: tuple[float, float, float],
-                    u2: tuple[float, float, float], hole: tuple[float, float]
-                    ) -> tuple[float, str, tuple[float, float, float], tuple[float, float, float], float]:
+    def rim_contact(
+        self,
+        tip: tuple[float, float, float],
+        u1: tuple[float, float, float],
+        u2: tuple[float, float, float],
+        hole: tuple[float, float],
+    ) -> tuple[float, str, tuple[float, float, float], tuple[float, float, float], float]:
         """The rim point that penetrates the plate most.
 
         Returns:
@@ -252,8 +269,16 @@ class TwoPointBore:
                 best = (delta, kind, (px, py, pz), normal)
         return best[0], best[1], best[2], best[3], rho_max
 
-    def _refine(self, tip: tuple[float, float, float], ex: float, ey: float, u1: tuple[float, float, float],
-                u2: tuple[float, float, float], phi: float, kappa: float) -> float:
+    def _refine(
+        self,
+        tip: tuple[float, float, float],
+        ex: float,
+        ey: float,
+        u1: tuple[float, float, float],
+        u2: tuple[float, float, float],
+        phi: float,
+        kappa: float,
+    ) -> float:
         """One Newton step on ``h(phi) = rho(phi) - kappa z(phi)`` with analytic derivatives.
 
         With ``P(phi) = E + a (cos phi U1 + sin phi U2)`` (horizontal), ``rho = |P|``,
@@ -282,8 +307,9 @@ class TwoPointBore:
             return phi + max(-0.5, min(0.5, -d1 / d2))
         return phi
 
-    def edge_contact(self, tip: tuple[float, float, float], n: tuple[float, float, float],
-                     hole: tuple[float, float]) -> tuple[float, tuple[float, float, float], tuple[float, float, float]]:
+    def edge_contact(
+        self, tip: tuple[float, float, float], n: tuple[float, float, float], hole: tuple[float, float]
+    ) -> tuple[float, tuple[float, float, float], tuple[float, float, float]]:
         """The bore's top edge on the peg's side: ``(delta, point, normal)`` (delta 0: no contact)."""
         tx, ty, tz = tip
         nx, ny, nz = n
@@ -333,24 +359,36 @@ class TwoPointBore:
         return delta, (qx, qy, ze), (-px / dist, -py / dist, -pz / dist)
 
     # ------------------------------------------------------------------ engagement and forces
-    def update_engaged(self, tip: tuple[float, float, float], n: tuple[float, float, float], rho_max: float,
-                       kind: str = "") -> bool:
+    def update_engaged(
+        self, tip: tuple[float, float, float], n: tuple[float, float, float], rho_max: float, kind: str = ""
+    ) -> bool:
         """Latch the bore on when the rim is below the plate top and either inside the opening
         (radius ``b + c_h``) or pressing on the chamfer or the wall rather than the flat top (the
-        plate's face contact, the elastic foundation, hands over before it has sunk into the cone);
-        off when the whole rim is above the plate top again."""
+        plate's face contact, the elastic foundation, hands over before it has sunk into the cone),
+        or on the flat top within the face law's edge break of the opening (``b + c_h`` plus
+        ``law.EDGE_BREAK_M``: there the face law's broken edge does not reach the flat top, and a peg
+        carried by nothing fell 0.14 mm into the cone before the bore took it, at 310 N); off when
+        the whole rim is above the plate top again."""
         lowest = tip[2] - self._a * math.sqrt(max(0.0, 1.0 - n[2] * n[2]))
         if lowest >= 0.0:
             if self.engaged:
                 self.reset()
             return False
-        if not self.engaged and (rho_max <= self._b + self._ch or kind in ("cone", "wall")):
+        opening = self._b + self._ch
+        if not self.engaged and (
+            rho_max <= opening or kind in ("cone", "wall") or (kind == "top" and rho_max <= opening + self._band)
+        ):
             self.engaged = True
         return self.engaged
 
-    def wrench(self, tip: tuple[float, float, float], rot: Sequence[float],
-               v: tuple[float, float, float], omega: tuple[float, float, float], hole: tuple[float, float]
-               ) -> tuple[float, float, float, float, float, float] | None:
+    def wrench(
+        self,
+        tip: tuple[float, float, float],
+        rot: Sequence[float],
+        v: tuple[float, float, float],
+        omega: tuple[float, float, float],
+        hole: tuple[float, float],
+    ) -> tuple[float, float, float, float, float, float] | None:
         """The bore's wrench on the peg, or None where the bore is not engaged (the plate's face
         contact, :mod:`insertkit.sim.contact.foundation`, applies there).
 
@@ -387,8 +425,9 @@ class TwoPointBore:
         """The contacts of the last :meth:`wrench` (none where the bore was not engaged)."""
         return tuple(ContactPoint(*c) for c in self._last)
 
-    def stiffness(self, lever: tuple[float, float, float], normal: tuple[float, float, float]
-                  ) -> tuple[float, float, float, float]:
+    def stiffness(
+        self, lever: tuple[float, float, float], normal: tuple[float, float, float]
+    ) -> tuple[float, float, float, float]:
         """``(k_n, c_n, k_t, c_t)`` of a contact at ``lever`` (m, from the tip) with ``normal``.
 
         The stiffness is ``beta m / dt^2`` on the contact's effective mass ``m = 1 / w``: along the
@@ -405,10 +444,18 @@ class TwoPointBore:
         two_zeta = 2.0 * DAMPING_RATIO
         return k_n, two_zeta * math.sqrt(k_n / w_n), k_t, two_zeta * math.sqrt(k_t / w_t)
 
-    def _contact_force(self, slot: str, delta: float, point: tuple[float, float, float],
-                       normal: tuple[float, float, float], kind: str, tip: tuple[float, float, float],
-                       v: tuple[float, float, float], omega: tuple[float, float, float], out: list[float]
-                       ) -> None:
+    def _contact_force(
+        self,
+        slot: str,
+        delta: float,
+        point: tuple[float, float, float],
+        normal: tuple[float, float, float],
+        kind: str,
+        tip: tuple[float, float, float],
+        v: tuple[float, float, float],
+        omega: tuple[float, float, float],
+        out: list[float],
+    ) -> None:
         rx, ry, rz = point[0] - tip[0], point[1] - tip[1], point[2] - tip[2]
         k, c, kt, ct = self.stiffness((rx, ry, rz), normal)
         wx, wy, wz = omega
