@@ -71,6 +71,10 @@ STIFFNESS_FRACTION = 0.4
 DAMPING_RATIO = 0.3
 #: the bore's top edge on the peg's side ramps in over this height above the rim (m)
 EDGE_RAMP_M = 5e-5
+#: the rate (m/s) at which the face law's sink, carried over into the rim's penetration where the bore
+#: takes a peg the face law carried, is released: the descent's touchdown speed's order (2 mm/s),
+#: so the release acts as a slow press, v sqrt(k m) = 3 N on the 1.1 kg arm, not an impact
+CARRY_RELEASE_M_S = 2e-3
 
 
 @dataclass(frozen=True, slots=True)
@@ -179,6 +183,7 @@ class TwoPointBore:
         self._z_edge = -p.hole_chamfer
         #: bristles (world, m) of the rim contact and of the edge contact
         self._bristle = {"rim": [0.0, 0.0, 0.0], "edge": [0.0, 0.0, 0.0]}
+        self._carry = 0.0  # the face law's sink carried over into the rim's penetration (m)
         #: the rim is inside the hole's opening and below the plate top (latched until it is above)
         self.engaged = False
         # the contacts of the last wrench, as raw tuples (ContactPoint's fields): built on demand
@@ -388,6 +393,7 @@ class TwoPointBore:
         v: tuple[float, float, float],
         omega: tuple[float, float, float],
         hole: tuple[float, float],
+        carried_n: float = 0.0,
     ) -> tuple[float, float, float, float, float, float] | None:
         """The bore's wrench on the peg, or None where the bore is not engaged (the plate's face
         contact, :mod:`insertkit.sim.contact.foundation`, applies there).
@@ -396,6 +402,11 @@ class TwoPointBore:
             tip: (3,) tip (bottom-face centre) position (m), world. rot: (9,) row-major peg
                 orientation (peg frame -> world; the axis is its z column). v: (3,) tip velocity
                 (m/s). omega: (3,) angular velocity (rad/s). hole: (2,) hole centre (m). All world.
+            carried_n: the normal force (N) the plate's face law carried in the previous step. Where
+                the bore takes over a peg the face law carried, the rim's penetration beyond what
+                carries that force is the face law's sink (its broken edge, soft foundation), not
+                steel in steel: it is carried over and released at :data:`CARRY_RELEASE_M_S`, so
+                the switch of laws is no impact (it struck 113 N at a 5 N press).
 
         Returns:
             ``(Fx, Fy, Fz, Mx, My, Mz)``: force (N) and moment about the tip (N*m), world.
@@ -406,8 +417,15 @@ class TwoPointBore:
         d_rim, kind, p_rim, m_rim, rho_max = self.rim_contact(tip, u1, u2, hole)
         self._last = []
         self.last_normal_force = 0.0
+        was = self.engaged
         if not self.update_engaged(tip, n, rho_max, kind):
             return None
+        if not was and carried_n > 0.0 and d_rim > 0.0:
+            k_rim = self.stiffness((p_rim[0] - tip[0], p_rim[1] - tip[1], p_rim[2] - tip[2]), m_rim)[0]
+            self._carry = max(0.0, d_rim - carried_n / k_rim)
+        if self._carry > 0.0:
+            d_rim = max(0.0, d_rim - self._carry)
+            self._carry = max(0.0, self._carry - CARRY_RELEASE_M_S * self._dt)
         d_edge, p_edge, m_edge = self.edge_contact(tip, n, hole)
         out = [0.0] * 6
         if d_rim > 0.0:
@@ -502,6 +520,7 @@ class TwoPointBore:
         """Forget the contact history (bristles, engagement); call after teleporting the peg."""
         self._bristle = {"rim": [0.0, 0.0, 0.0], "edge": [0.0, 0.0, 0.0]}
         self.engaged = False
+        self._carry = 0.0  # the face law's sink carried over into the rim's penetration (m)
         self._last = []
         self.last_normal_force = 0.0
 
@@ -543,7 +562,9 @@ class BoreContact:
             return
         v = b.qvel[0:3].tolist()
         w = b.cvel[0:3].tolist()
-        res = self.model.wrench((tip[0], tip[1], tip[2]), rot, (v[0], v[1], v[2]), (w[0], w[1], w[2]), (b.hx, b.hy))
+        res = self.model.wrench(
+            (tip[0], tip[1], tip[2]), rot, (v[0], v[1], v[2]), (w[0], w[1], w[2]), (b.hx, b.hy), f.last_normal_force
+        )
         if res is None:
             self._surface.apply()
             return
