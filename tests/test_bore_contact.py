@@ -238,3 +238,28 @@ def test_a_rim_landing_on_the_flat_top_at_the_opening_rests_there(offset_mm: flo
     assert not res.inserted
     assert robot.tip_position[2] > -2e-5  # on the flat top, sunk microns, not down the cone
     assert robot.substep_peak_force_n < 20.0
+
+
+def test_the_bore_takes_over_from_the_face_law_without_a_jump() -> None:
+    """Where the bore engages on a peg the plate's face law carried (its rim 70 um into the flat top
+    at the opening: the face law's sink on a thin crescent), the rim's force starts at the force the
+    face law carried, and the carried-over sink is released at CARRY_RELEASE_M_S; without the
+    carried force the same penetration is steel in steel, k * 70 um."""
+    from insertkit.sim.contact.two_point_bore import CARRY_RELEASE_M_S
+
+    rot = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+    e = 0.5e-3 + 0.02e-3 + 0.1e-3  # the rim 0.1 mm beyond the chamfer's top edge, within the edge break
+    tip = (e, 0.0, -7e-5)
+    cold = _model(chamfer=5e-4)
+    cold.wrench(tip, rot, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0))
+    assert cold.engaged and cold.last_contacts[0].kind == "top"
+    k = cold.stiffness((cold.last_contacts[0].point[0] - e, 0.0, 0.0), (0.0, 0.0, 1.0))[0]
+    assert cold.last_normal_force == pytest.approx(k * 7e-5, rel=1e-6)
+    assert cold.last_normal_force > 100.0
+    warm = _model(chamfer=5e-4)
+    warm.wrench(tip, rot, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0), carried_n=5.0)
+    assert warm.last_normal_force == pytest.approx(5.0, rel=1e-6)
+    dt = warm.params.timestep
+    for _ in range(10):
+        warm.wrench(tip, rot, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0), carried_n=5.0)
+    assert warm.last_normal_force == pytest.approx(5.0 + k * CARRY_RELEASE_M_S * dt * 10, rel=1e-6)
