@@ -53,7 +53,7 @@ PARTS = {
     "bench_ros2_part4": "bench_ros2",
 }
 VARIANTS = {
-    "bench_tight_fit": ("up to 5 recoveries, realignment gain 1.0", {
+    "bench_tight_fit": ("up to 5 recoveries, the moment against its free-space zero, the horizontal command held", {
         "bench_tight_fit_gain0.8": "up to 3 recoveries, realignment gain 0.8 (an earlier commit)",
         "bench_tight_fit_grid": "clearance and chamfer grid, 10 trials (an earlier commit)",
     }),
