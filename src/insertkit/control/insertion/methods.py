@@ -32,9 +32,7 @@ if TYPE_CHECKING:
 
 __all__ = ["INSERTION_CONTROLLERS", "METHODS", "InsertionMethod", "insertion_method"]
 
-InsertFn = Callable[
-    ["Robot", "Config", "NDArray[np.float64]", "Skill | None", "MisalignmentPredictor | None"], "InsertionResult"
-]
+InsertFn = Callable[["Robot", "Config", "NDArray[np.float64]", "Skill | None", "MisalignmentPredictor | None"], "InsertionResult"]
 
 
 @dataclass(frozen=True)

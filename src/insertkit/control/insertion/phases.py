@@ -26,6 +26,7 @@ Frames: xy in the robot base frame (m); d = peg - hole; the wrench in the sensor
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -39,6 +40,7 @@ from insertkit.control.insertion.slide import slide_attempt
 from insertkit.control.insertion.strategies.base import (
     CorrectionStrategy,
     Motion,
+    consistent_with_camera,
     consistent_with_last_step,
     contradicts_last_step,
 )
@@ -208,8 +210,10 @@ class Reading:
 
     Ends the insertion where the attempt inserted or faulted, where it timed out without settling
     (nothing to learn from), and where ``insertion.unfamiliar_limit`` readings in a row were unfamiliar:
-    unlike the training readings (``insertion.familiarity_min``) or at odds with the last reading and
-    the step taken since (:func:`~insertkit.control.insertion.strategies.base.consistent_with_last_step`),
+    unlike the training readings (``insertion.familiarity_min``), at odds with the earlier readings and
+    the steps taken since (:func:`~insertkit.control.insertion.strategies.base.consistent_with_last_step`),
+    or putting the hole beyond the camera's configured error of the first aim
+    (:func:`~insertkit.control.insertion.strategies.base.consistent_with_camera`),
     and at once where a reading contradicts the step grossly (``insertion.contradiction_factor``,
     :func:`~insertkit.control.insertion.strategies.base.contradicts_last_step`: the model reads another
     cell, and each further step on its word would walk the peg away from the hole); then the arm lifts
@@ -230,7 +234,11 @@ class Reading:
             return Stop(res.reason)
         pred = Prediction.from_model(self.model, res.steady_wrench)
         ins, radius, region = ep.config.insertion, ep.config.exploration_radius_m, ep.config.exploration.region
-        familiar = pred.familiar(ep.config) and consistent_with_last_step(pred, ep.attempts, radius, region)
+        familiar = (
+            pred.familiar(ep.config)
+            and consistent_with_last_step(pred, ep.attempts, radius, region)
+            and consistent_with_camera(pred, ep.attempts, ep.config.camera_reach_m / math.sqrt(2.0))
+        )
         if pred.familiarity is not None:
             ep.log.familiar = familiar
         self.unfamiliar_run = 0 if familiar else self.unfamiliar_run + 1

@@ -183,6 +183,4 @@ def slide_attempt(
         after = moves.descend(robot, config, target_xy=aim_xy, supervisor=supervisor, surface_z_m=surface_z_m,
                               hole_xy_m=hole_xy_m)  # fmt: skip
         clock.descent(after, before="reapproach", after="final_descent" if after.inserted else "contact")
-    return dataclasses.replace(
-        after, max_force_n=max(f_max, after.max_force_n), duration_s=total_s + after.duration_s
-    )
+    return dataclasses.replace(after, max_force_n=max(f_max, after.max_force_n), duration_s=total_s + after.duration_s)

@@ -508,4 +508,3 @@ def make_finish(config: Config) -> LocalFinish:
         else:
             name = "spiral" if SpiralFinish.needed(config) else "none"
     return FINISHES[name].from_config(config)
-

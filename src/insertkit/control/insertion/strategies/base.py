@@ -45,6 +45,7 @@ __all__ = [
     "CorrectionStrategy",
     "Motion",
     "Prediction",
+    "consistent_with_camera",
     "consistent_with_last_step",
     "contradicts_last_step",
     "in_training_region",
@@ -107,37 +108,61 @@ def in_training_region(d: ArrayLike, radius_m: float, region: str = "disc") -> b
 def step_discrepancy(
     prediction: Prediction, history: Sequence[AttemptLog], radius_m: float, region: str = "disc"
 ) -> NDArray[np.float64] | None:
-    """How far this reading is from what the previous reading and the step taken since predict.
+    """How far this reading is from what the earlier readings of the insertion and the steps taken
+    since predict.
 
-    The peg moved by the commanded step ``s`` in free space, so a model that reads this cell right
-    predicts ``d_k = d_(k-1) + s`` to within the two calibrated 95% half-widths combined,
-    ``tol = sqrt(i_(k-1)^2 + i_k^2)`` per axis. Returns (2,) ``|d_k - d_(k-1) - s|`` (m) and ``tol``
-    stacked as (2, 2) rows ``[gap, tol]``, or None where it cannot be judged: no previous reading with
-    a step and an interval, or the previous reading or the position it predicts after the step outside
-    the region the exploration drew (:func:`in_training_region`, ``R = radius_m``: beyond it the
-    regression is not a function of the wrench, so there is nothing to expect). This reading may lie
-    outside it: a model that read the cell right put the peg inside, and a reading that says it is
-    farther is itself the disagreement. ``history[-1]`` is this reading's attempt, ``history[-2]``
-    the previous one.
+    The peg moved by the aims' difference ``a_k - a_j`` in free space, so a model that reads this
+    cell right predicts ``d_k = d_j + a_k - a_j`` to within the two calibrated 95% half-widths
+    combined, ``tol = sqrt(i_j^2 + i_k^2)`` per axis: the readings agree on where the hole is. Each
+    earlier reading ``j`` is a pair; the one that disagrees most (the largest ``gap / tol`` on an axis)
+    is returned: (2,) ``|d_k - d_j - (a_k - a_j)|`` (m) and ``tol`` stacked as (2, 2) rows
+    ``[gap, tol]``, or None where no pair can be judged: no earlier reading with an interval, or the
+    earlier reading or the position it predicts now outside the region the exploration drew
+    (:func:`in_training_region`, ``R = radius_m``: beyond it the regression is not a function of the
+    wrench, so there is nothing to expect). This reading may lie outside it: a model that read the
+    cell right put the peg inside, and a reading that says it is farther is itself the disagreement.
+    A model that reads another cell can agree with each last step within its widening intervals while
+    its hole runs away a step at a time; the first reading, the most precise, shows it.
+    ``history[-1]`` is this reading's attempt.
     """
     if len(history) < 2 or prediction.interval95_m is None:
         return None
-    prev = history[-2]
-    before = prev.prediction
-    if before is None or prev.step_m is None or before.familiarity is None or before.interval95_m is None:
-        return None
-    expected = np.asarray(before.d_mean_m, dtype=float) + np.asarray(prev.step_m)
     now = np.asarray(prediction.d_mean_m, dtype=float)
-    if not (in_training_region(before.d_mean_m, radius_m, region) and in_training_region(expected, radius_m, region)):
-        return None
-    tol = np.hypot(np.asarray(before.interval95_m), np.asarray(prediction.interval95_m))
-    return np.vstack([np.abs(now - expected), tol])
+    i_now = np.asarray(prediction.interval95_m, dtype=float)
+    aim_now = np.asarray(history[-1].aim_xy_m, dtype=float)
+    worst: NDArray[np.float64] | None = None
+    worst_ratio = -1.0
+    for prev in history[:-1]:
+        before = prev.prediction
+        if before is None or before.familiarity is None or before.interval95_m is None:
+            continue
+        expected = np.asarray(before.d_mean_m, dtype=float) + aim_now - np.asarray(prev.aim_xy_m, dtype=float)
+        if not (in_training_region(before.d_mean_m, radius_m, region) and in_training_region(expected, radius_m, region)):
+            continue
+        tol = np.hypot(np.asarray(before.interval95_m, dtype=float), i_now)
+        gap = np.abs(now - expected)
+        ratio = float(np.max(gap / np.maximum(tol, 1e-12)))
+        if ratio > worst_ratio:
+            worst, worst_ratio = np.vstack([gap, tol]), ratio
+    return worst
+
+
+def consistent_with_camera(prediction: Prediction, history: Sequence[AttemptLog], error_radius_m: float) -> bool:
+    """Does the hole this reading implies, ``h = a_k - d_k``, lie within the camera's configured error
+    of the first aim (the camera's estimate), ``|h - a_1| <= R`` on each axis give or take the
+    reading's 95% half-width? A reading that puts the hole beyond it disagrees with the camera, which
+    the cell was configured to trust that far; True without an interval."""
+    if not history or prediction.interval95_m is None:
+        return True
+    h = np.asarray(history[-1].aim_xy_m, dtype=float) - np.asarray(prediction.d_mean_m, dtype=float)
+    off = np.abs(h - np.asarray(history[0].aim_xy_m, dtype=float)) - np.asarray(prediction.interval95_m, dtype=float)
+    return bool(np.all(off <= error_radius_m))
 
 
 def consistent_with_last_step(
     prediction: Prediction, history: Sequence[AttemptLog], radius_m: float, region: str = "disc"
 ) -> bool:
-    """Does this reading agree with the previous one and the step taken between them
+    """Does this reading agree with the earlier ones and the steps taken since
     (:func:`step_discrepancy` within the combined 95% half-widths on both axes)? A reading that does
     not is one the model misreads (another mounting, another reading) even where it looks familiar;
     True where it cannot be judged."""
@@ -254,8 +279,10 @@ class CorrectionStrategy(ABC):
         """
         q = self.next_orientation(prediction, history)
         # (a yaw-only model's turn keeps the step: a turned flat face reads d as an aligned one does)
-        if q is not None and prediction.tilt_mean_rad is not None and not any(
-            h.orientation_command is not None for h in history[:-1]
+        if (
+            q is not None
+            and prediction.tilt_mean_rad is not None
+            and not any(h.orientation_command is not None for h in history[:-1])
         ):
             return Correction(np.zeros(2), q, commanded_orientation(history[:-1]))
         step = np.asarray(self.next_step(prediction, history), dtype=float)

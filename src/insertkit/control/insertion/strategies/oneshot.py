@@ -64,9 +64,7 @@ class OneShotStep(SignStep):
     def next_step(self, prediction: Prediction, history: Sequence[AttemptLog]) -> NDArray[np.float64]:
         sign_step = super().next_step(prediction, history)  # keeps the sign rule's state current
         # the mean only for a reading the model knows: off its domain a small std can be confidently wrong
-        sure = bool(np.all(prediction.d_std_m <= self.config.insertion.oneshot_max_std_m)) and prediction.familiar(
-            self.config
-        )
+        sure = bool(np.all(prediction.d_std_m <= self.config.insertion.oneshot_max_std_m)) and prediction.familiar(self.config)
         if sure and not self.used_mean:
             self.used_mean = True
             return -np.asarray(prediction.d_mean_m, dtype=float)
