@@ -1,5 +1,7 @@
 """The correction strategies' rules on synthetic predictions, and their registry."""
 
+import math
+
 import numpy as np
 import pytest
 
@@ -119,6 +121,48 @@ def test_a_reading_that_disagrees_with_the_last_step_is_inconsistent():
     assert consistent_with_last_step(wrong, [prev, now], 0.0039)  # disc: |(4, -1)| = 4.1 mm > R
     assert not consistent_with_last_step(wrong, [prev, now], 0.004, "square")  # square: |4| <= 4 mm
     assert consistent_with_last_step(wrong, [now], 0.01)  # no previous reading
+
+
+def test_a_hole_that_runs_away_a_step_at_a_time_is_inconsistent():
+    """Each reading agrees with the last one and the step (its interval widening), yet the hole they
+    imply runs away a step at a time: the first, precise reading shows it (d_1 + a_4 - a_1 = +1 mm,
+    read -2 mm, against sqrt(0.4^2 + 2^2) = 2.04 mm)."""
+    from insertkit.control.insertion.attempt import AttemptLog
+    from insertkit.control.insertion.strategies.base import consistent_with_last_step, step_discrepancy
+    from insertkit.reasons import Reason
+
+    def reading(d_mm: float, half_mm: float) -> Prediction:
+        return Prediction(np.array([d_mm * 1e-3, 0.0]), np.full(2, 1e-4), np.array([0.1, 0.5]), familiarity=0.5,
+                          interval95_m=np.full(2, half_mm * 1e-3))
+
+    logs = [AttemptLog(k + 1, [2e-3 * k, 0.0], Reason.STEADY, False, 9.0, 1.0, step_m=[2e-3, 0.0]) for k in range(4)]
+    preds = [reading(-5.0, 0.4), reading(-2.5, 2.0), reading(-2.0, 2.0), reading(-2.0, 2.0)]
+    for k in range(3):
+        logs[k].prediction = preds[k]
+    # the last step alone: d_3 + 2 mm = 0 mm, read -2 mm, within sqrt(2^2 + 2^2)
+    assert consistent_with_last_step(preds[2], logs[:3], 0.01)
+    assert not consistent_with_last_step(preds[3], logs, 0.01)
+    gap = step_discrepancy(preds[3], logs, 0.01)
+    assert gap is not None
+    np.testing.assert_allclose(gap[:, 0], [3e-3, math.hypot(0.4e-3, 2e-3)])  # the pair with the first reading
+
+
+def test_a_reading_that_puts_the_hole_beyond_the_cameras_error_is_inconsistent():
+    """h = a_k - d_k against the first aim (the camera's estimate), within R per axis give or take
+    the reading's half-width."""
+    from insertkit.control.insertion.attempt import AttemptLog
+    from insertkit.control.insertion.strategies.base import consistent_with_camera
+    from insertkit.reasons import Reason
+
+    first = AttemptLog(1, [0.0, 0.0], Reason.STEADY, False, 9.0, 1.0)
+    there = AttemptLog(2, [0.012, 0.0], Reason.STEADY, False, 9.0, 1.0)
+    near = AttemptLog(2, [0.008, 0.0], Reason.STEADY, False, 9.0, 1.0)
+    pred = Prediction(np.array([-0.001, 0.0]), np.full(2, 1e-4), np.array([0.1, 0.5]), interval95_m=np.full(2, 5e-4))
+    assert not consistent_with_camera(pred, [first, there], 0.010)  # the hole 13 mm out, 12.5 beyond doubt
+    assert consistent_with_camera(pred, [first, near], 0.010)  # 9 mm
+    assert consistent_with_camera(pred, [first, there], 0.013)  # a camera trusted less far
+    no_interval = Prediction(np.array([-0.001, 0.0]), np.full(2, 1e-4), np.array([0.1, 0.5]))
+    assert consistent_with_camera(no_interval, [first, there], 0.010)
 
 
 def test_a_gross_contradiction_needs_both_the_factor_and_the_floor():
