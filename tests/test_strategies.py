@@ -106,8 +106,9 @@ def test_a_reading_that_disagrees_with_the_last_step_is_inconsistent():
     from insertkit.control.insertion.strategies.base import consistent_with_last_step
     from insertkit.reasons import Reason
 
-    read = Prediction(np.array([0.004, -0.001]), np.full(2, 1e-4), np.array([0.9, 0.1]), familiarity=0.5,
-                      interval95_m=np.full(2, 3e-4))
+    read = Prediction(
+        np.array([0.004, -0.001]), np.full(2, 1e-4), np.array([0.9, 0.1]), familiarity=0.5, interval95_m=np.full(2, 3e-4)
+    )
     prev = AttemptLog(1, [0.0, 0.0], Reason.STEADY, False, 9.0, 1.0, prediction=read, step_m=[-0.002, 0.002])
     now = AttemptLog(2, [-0.002, 0.002], Reason.STEADY, False, 9.0, 1.0)
     pred = Prediction(np.array([0.0021, 0.0009]), np.full(2, 1e-4), np.array([0.9, 0.8]), interval95_m=np.full(2, 3e-4))
@@ -126,25 +127,37 @@ def test_a_reading_that_disagrees_with_the_last_step_is_inconsistent():
 def test_a_hole_that_runs_away_a_step_at_a_time_is_inconsistent():
     """Each reading agrees with the last one and the step (its interval widening), yet the hole they
     imply runs away a step at a time: the first, precise reading shows it (d_1 + a_4 - a_1 = +1 mm,
-    read -2 mm, against sqrt(0.4^2 + 2^2) = 2.04 mm)."""
+    read -2 mm, against sqrt(0.4^2 + 2^2) = 2.04 mm), which the gross contradiction judges."""
     from insertkit.control.insertion.attempt import AttemptLog
-    from insertkit.control.insertion.strategies.base import consistent_with_last_step, step_discrepancy
+    from insertkit.control.insertion.strategies.base import (
+        consistent_with_last_step,
+        contradicts_last_step,
+        step_discrepancy,
+    )
     from insertkit.reasons import Reason
 
     def reading(d_mm: float, half_mm: float) -> Prediction:
-        return Prediction(np.array([d_mm * 1e-3, 0.0]), np.full(2, 1e-4), np.array([0.1, 0.5]), familiarity=0.5,
-                          interval95_m=np.full(2, half_mm * 1e-3))
+        return Prediction(
+            np.array([d_mm * 1e-3, 0.0]),
+            np.full(2, 1e-4),
+            np.array([0.1, 0.5]),
+            familiarity=0.5,
+            interval95_m=np.full(2, half_mm * 1e-3),
+        )
 
     logs = [AttemptLog(k + 1, [2e-3 * k, 0.0], Reason.STEADY, False, 9.0, 1.0, step_m=[2e-3, 0.0]) for k in range(4)]
     preds = [reading(-5.0, 0.4), reading(-2.5, 2.0), reading(-2.0, 2.0), reading(-2.0, 2.0)]
     for k in range(3):
         logs[k].prediction = preds[k]
     # the last step alone: d_3 + 2 mm = 0 mm, read -2 mm, within sqrt(2^2 + 2^2)
-    assert consistent_with_last_step(preds[2], logs[:3], 0.01)
-    assert not consistent_with_last_step(preds[3], logs, 0.01)
-    gap = step_discrepancy(preds[3], logs, 0.01)
+    assert consistent_with_last_step(preds[3], logs, 0.01)
+    last = step_discrepancy(preds[3], logs, 0.01)
+    assert last is not None and np.all(last[0] <= last[1])
+    gap = step_discrepancy(preds[3], logs, 0.01, every=True)
     assert gap is not None
     np.testing.assert_allclose(gap[:, 0], [3e-3, math.hypot(0.4e-3, 2e-3)])  # the pair with the first reading
+    assert contradicts_last_step(preds[3], logs, 0.01, factor=1.0, floor_m=1e-3)
+    assert not contradicts_last_step(preds[3], logs, 0.01, factor=3.0, floor_m=1e-3)  # not grossly
 
 
 def test_a_reading_that_puts_the_hole_beyond_the_cameras_error_is_inconsistent():

@@ -106,24 +106,25 @@ def in_training_region(d: ArrayLike, radius_m: float, region: str = "disc") -> b
 
 
 def step_discrepancy(
-    prediction: Prediction, history: Sequence[AttemptLog], radius_m: float, region: str = "disc"
+    prediction: Prediction, history: Sequence[AttemptLog], radius_m: float, region: str = "disc", *, every: bool = False
 ) -> NDArray[np.float64] | None:
-    """How far this reading is from what the earlier readings of the insertion and the steps taken
-    since predict.
+    """How far this reading is from what the previous reading (``every``: each earlier reading of the
+    insertion) and the steps taken since predict.
 
     The peg moved by the aims' difference ``a_k - a_j`` in free space, so a model that reads this
     cell right predicts ``d_k = d_j + a_k - a_j`` to within the two calibrated 95% half-widths
     combined, ``tol = sqrt(i_j^2 + i_k^2)`` per axis: the readings agree on where the hole is. Each
-    earlier reading ``j`` is a pair; the one that disagrees most (the largest ``gap / tol`` on an axis)
-    is returned: (2,) ``|d_k - d_j - (a_k - a_j)|`` (m) and ``tol`` stacked as (2, 2) rows
+    earlier reading ``j`` judged is a pair; the one that disagrees most (the largest ``gap / tol`` on an
+    axis) is returned: (2,) ``|d_k - d_j - (a_k - a_j)|`` (m) and ``tol`` stacked as (2, 2) rows
     ``[gap, tol]``, or None where no pair can be judged: no earlier reading with an interval, or the
     earlier reading or the position it predicts now outside the region the exploration drew
     (:func:`in_training_region`, ``R = radius_m``: beyond it the regression is not a function of the
     wrench, so there is nothing to expect). This reading may lie outside it: a model that read the
     cell right put the peg inside, and a reading that says it is farther is itself the disagreement.
     A model that reads another cell can agree with each last step within its widening intervals while
-    its hole runs away a step at a time; the first reading, the most precise, shows it.
-    ``history[-1]`` is this reading's attempt.
+    its hole runs away a step at a time; the first reading, the most precise, shows it (``every``).
+    Every pair is another chance for a right model's interval to miss, so the familiarity call judges
+    the last step only and the gross contradiction every pair. ``history[-1]`` is this reading's attempt.
     """
     if len(history) < 2 or prediction.interval95_m is None:
         return None
@@ -132,7 +133,7 @@ def step_discrepancy(
     aim_now = np.asarray(history[-1].aim_xy_m, dtype=float)
     worst: NDArray[np.float64] | None = None
     worst_ratio = -1.0
-    for prev in history[:-1]:
+    for prev in history[:-1] if every else history[-2:-1]:
         before = prev.prediction
         if before is None or before.familiarity is None or before.interval95_m is None:
             continue
@@ -162,7 +163,7 @@ def consistent_with_camera(prediction: Prediction, history: Sequence[AttemptLog]
 def consistent_with_last_step(
     prediction: Prediction, history: Sequence[AttemptLog], radius_m: float, region: str = "disc"
 ) -> bool:
-    """Does this reading agree with the earlier ones and the steps taken since
+    """Does this reading agree with the previous one and the step taken since
     (:func:`step_discrepancy` within the combined 95% half-widths on both axes)? A reading that does
     not is one the model misreads (another mounting, another reading) even where it looks familiar;
     True where it cannot be judged."""
@@ -179,15 +180,16 @@ def contradicts_last_step(
     factor: float,
     floor_m: float,
 ) -> bool:
-    """The reading and the step disagree grossly: on some axis by more than ``factor`` times the
-    combined 95% half-width and more than ``floor_m`` (m). A model that reads this cell right lands
+    """The reading and an earlier one with the steps since disagree grossly (:func:`step_discrepancy`
+    over every earlier reading): on some axis by more than ``factor`` times the combined 95% half-width
+    and more than ``floor_m`` (m). A model that reads this cell right lands
     there with a chance far below the 95% interval's 5% (at ``factor = 3``, about 6 sigma of a
     calibrated Gaussian interval), so the model reads another cell than the one it was trained in
     (a sensor turned or moved on its mount) and acting on it would walk the peg away from the hole.
     ``factor = 0``: never."""
     if factor <= 0.0:
         return False
-    gap = step_discrepancy(prediction, history, radius_m, region)
+    gap = step_discrepancy(prediction, history, radius_m, region, every=True)
     return gap is not None and bool(np.any((gap[0] > factor * gap[1]) & (gap[0] > floor_m)))
 
 
