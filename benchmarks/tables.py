@@ -60,8 +60,10 @@ VARIANTS = {
     "bench_ur_emulator": ("UR-like F/T sensor", {"bench_ur_emulator_ideal_sensor": "ideal F/T sensor"}),
     "bench_learning": ("the benchmark's runs", {"bench_learning_real2000": "2,000 real trials, insertkit train end to end"}),
     "bench_robustness": ("every world and variant, 10 trials per cell", {
-        "bench_robustness_guards": "nominal models, 20 trials per cell, with the stop on a gross step contradiction",
-        "bench_robustness_guards_before": "the same cells before that stop",
+        "bench_robustness_guards": "nominal models, 20 trials per cell, the gross stop against every earlier reading, "
+                                   "the camera's bound",
+        "bench_robustness_guards_last_step": "the same cells with the gross stop on the last step only",
+        "bench_robustness_guards_before": "the same cells before any gross stop",
     }),
 }
 
