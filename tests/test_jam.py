@@ -161,6 +161,26 @@ def test_a_moment_within_its_noise_turns_by_the_wrist_deflection_only() -> None:
     assert _turn_after_a_stall(quiet, (0.0, 0.0), small) == pytest.approx([expected, 0.0, 0.0], abs=1e-9)
 
 
+def test_a_recovery_moves_the_horizontal_reference_to_where_the_bore_held_the_tip() -> None:
+    """The stall's action shifts the descent's horizontal reference by tip - command (the contact's
+    lateral push and the accommodation had moved the command off the bore); no other tick shifts it."""
+    mon = JamMonitor(CFG, period_s=1 / 280, surface_z_m=0.0)
+    step = CFG.accommodation.approach_speed_m_s / 280
+    tip, cmd = np.array([3e-5, -1e-5, -2e-3]), np.array([-1e-5, 2.5e-5, -2.4e-3])
+    shifts = []
+    for k in range(100):
+        st = RobotState(0.0, 0, tip.copy(), np.array([1.0, 0, 0, 0]), np.array([0.0, 0.0, 3.0 + 0.05 * k, 0, 0, 0]), cmd.copy())
+        act = mon.update(st, -2e-3 - k * step)
+        if act.xy_shift is not None:
+            shifts.append(act.xy_shift)
+        if act.recovering:
+            break
+    assert len(shifts) == 1
+    np.testing.assert_allclose(shifts[0], (tip - cmd)[:2])
+    for _ in range(50):  # the back-off: no further shift
+        assert mon.update(_state(-2e-3, 0.5), 0.0).xy_shift is None
+
+
 def test_the_force_limit_fraction_is_a_stall_at_once() -> None:
     mon = JamMonitor(CFG, period_s=1 / 280, surface_z_m=0.0)
     act = mon.update(_state(-2e-3, 0.6 * CFG.safety.force_limit_n), -2.1e-3)
