@@ -367,22 +367,21 @@ class TwoPointBore:
     def update_engaged(
         self, tip: tuple[float, float, float], n: tuple[float, float, float], rho_max: float, kind: str = ""
     ) -> bool:
-        """Latch the bore on when the rim is below the plate top and either inside the opening
-        (radius ``b + c_h``) or pressing on the chamfer or the wall rather than the flat top (the
-        plate's face contact, the elastic foundation, hands over before it has sunk into the cone),
-        or on the flat top within the face law's edge break of the opening (``b + c_h`` plus
-        ``law.EDGE_BREAK_M``: there the face law's broken edge does not reach the flat top, and a peg
-        carried by nothing fell 0.14 mm into the cone before the bore took it, at 310 N); off when
-        the whole rim is above the plate top again."""
+        """Latch the bore on when the rim is below the plate top and inside the opening (radius
+        ``b + c_h``) or within the face law's edge break of it (``law.EDGE_BREAK_M`` on a chamfered
+        hole: there the face law's broken edge does not reach the flat top, and a peg carried by
+        nothing fell 0.14 mm into the cone before the bore took it, at 310 N); off when the whole rim
+        is above the plate top again. The bore's contacts are the rim's deepest point and the edge, so
+        it must not take a face that rests on the flat top beyond that: a tilted peg 3.5 mm off the
+        hole whose low rim point crossed the chamfer lost the plate's support and struck 26-100 N.
+        Where the bore takes over a peg the face law carried, ``carried_n`` keeps the switch slow
+        (:meth:`wrench`). ``kind`` (the rim's deepest face) is not needed for the test."""
         lowest = tip[2] - self._a * math.sqrt(max(0.0, 1.0 - n[2] * n[2]))
         if lowest >= 0.0:
             if self.engaged:
                 self.reset()
             return False
-        opening = self._b + self._ch
-        if not self.engaged and (
-            rho_max <= opening or kind in ("cone", "wall") or (kind == "top" and rho_max <= opening + self._band)
-        ):
+        if not self.engaged and rho_max <= self._b + self._ch + self._band:
             self.engaged = True
         return self.engaged
 
