@@ -60,7 +60,7 @@ from insertkit.config import Config
 from insertkit.errors import ConfigError
 from insertkit.sim.contact.body import PegBody
 from insertkit.sim.contact.foundation import ElasticFoundation
-from insertkit.sim.contact.law import SQRT1_2, effective_peg_chamfer
+from insertkit.sim.contact.law import EDGE_BREAK_M, SQRT1_2, effective_peg_chamfer
 from insertkit.sim.contact.solvers import Contact
 
 __all__ = ["BoreContact", "BoreParams", "ContactPoint", "TwoPointBore"]
@@ -374,14 +374,18 @@ class TwoPointBore:
         is above the plate top again. The bore's contacts are the rim's deepest point and the edge, so
         it must not take a face that rests on the flat top beyond that: a tilted peg 3.5 mm off the
         hole whose low rim point crossed the chamfer lost the plate's support and struck 26-100 N.
-        Where the bore takes over a peg the face law carried, ``carried_n`` keeps the switch slow
-        (:meth:`wrench`). ``kind`` (the rim's deepest face) is not needed for the test."""
+        A rim pressing on the chamfer or the wall (``kind``) within ``law.EDGE_BREAK_M`` of the opening
+        is the bore's too (a sharp hole's rim dipping past its edge on a re-entry). Where the bore
+        takes over a peg the face law carried, ``carried_n`` keeps the switch slow (:meth:`wrench`)."""
         lowest = tip[2] - self._a * math.sqrt(max(0.0, 1.0 - n[2] * n[2]))
         if lowest >= 0.0:
             if self.engaged:
                 self.reset()
             return False
-        if not self.engaged and rho_max <= self._b + self._ch + self._band:
+        opening = self._b + self._ch
+        if not self.engaged and (
+            rho_max <= opening + self._band or (kind in ("cone", "wall") and rho_max <= opening + EDGE_BREAK_M)
+        ):
             self.engaged = True
         return self.engaged
 
