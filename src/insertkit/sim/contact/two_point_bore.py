@@ -371,9 +371,11 @@ class TwoPointBore:
         ``b + c_h``) or within the face law's edge break of it (``law.EDGE_BREAK_M`` on a chamfered
         hole: there the face law's broken edge does not reach the flat top, and a peg carried by
         nothing fell 0.14 mm into the cone before the bore took it, at 310 N); off when the whole rim
-        is above the plate top again. The bore's contacts are the rim's deepest point and the edge, so
-        it must not take a face that rests on the flat top beyond that: a tilted peg 3.5 mm off the
-        hole whose low rim point crossed the chamfer lost the plate's support and struck 26-100 N.
+        is above the plate top again, or the rim reaches ``law.EDGE_BREAK_M`` beyond that band with the
+        tip above the bore's top edge (slid out over the flat top). The bore's contacts are the rim's
+        deepest point and the edge, so it must not hold a face that rests on the flat top beyond that:
+        a tilted peg slid 3.5 mm off the hole under a spiral's press, the bore still latched, lost the
+        plate's support where its low rim point crossed the chamfer and struck 26-100 N.
         A rim pressing on the chamfer or the wall (``kind``) within ``law.EDGE_BREAK_M`` of the opening
         is the bore's too (a sharp hole's rim dipping past its edge on a re-entry). Where the bore
         takes over a peg the face law carried, ``carried_n`` keeps the switch slow (:meth:`wrench`)."""
@@ -383,6 +385,9 @@ class TwoPointBore:
                 self.reset()
             return False
         opening = self._b + self._ch
+        if self.engaged and tip[2] > -self._ch and rho_max > opening + self._band + EDGE_BREAK_M:
+            self.reset()  # slid out over the flat top, the tip not in the bore: the face law's again
+            return False
         if not self.engaged and (
             rho_max <= opening + self._band or (kind in ("cone", "wall") and rho_max <= opening + EDGE_BREAK_M)
         ):
