@@ -56,6 +56,8 @@ VARIANTS = {
     "bench_tight_fit": ("up to 5 recoveries, the moment against its free-space zero, the horizontal command held", {
         "bench_tight_fit_gain0.8": "up to 3 recoveries, realignment gain 0.8 (an earlier commit)",
         "bench_tight_fit_grid": "clearance and chamfer grid, 10 trials (an earlier commit)",
+        "bench_tight_fit_loop": "the whole loop on the cell, 40 error-added trials (before the bore's latch let go of "
+                                "a rim slid out over the flat top)",
     }),
     "bench_ur_emulator": ("UR-like F/T sensor", {"bench_ur_emulator_ideal_sensor": "ideal F/T sensor"}),
     "bench_learning": ("the benchmark's runs", {"bench_learning_real2000": "2,000 real trials, insertkit train end to end"}),
