@@ -303,40 +303,6 @@ def main() -> None:
 #: the whole loop's per-trial draws on the target's cell (``--loop-trials``): the target's grasp tilt and friction
 LOOP_VARIABILITY: dict[str, Any] = {"grasp_tilt_deg": (-1.5, 1.5), "friction": (0.16, 0.47)}
 
-_LOOP: dict[str, Any] = {}
-
-
-def _loop_init(config_toml: str, model_dir: str, skill_path: str) -> None:
-    from insertkit.evaluation.protocols import _WORKER, _init_worker
-
-    _init_worker(config_toml, model_dir, skill_path)
-    _LOOP.update(_WORKER)
-
-
-def _loop_trial(job: tuple[int, int]) -> tuple[dict[str, Any], float]:
-    """One LfD+SL "error-added" trial as ``insertkit evaluate`` runs it (the same robot, world and
-    draws), the simulator's true contact force tracked over every physics substep:
-    ``(TrialOutcome.as_dict(), peak |F| (N))``."""
-    from insertkit.evaluation.protocols import _PROTOCOL_ID, run_trial
-    from insertkit.robot import SubstepForcePeak
-    from insertkit.robots import draw_world, make_trial_robot
-
-    seed, trial = job
-    held: list[Any] = []
-
-    def factory(config: Config, sensor_seed: int) -> Any:
-        world = draw_world(config, seed=seed, stream=_PROTOCOL_ID["error-added"], trial=trial)
-        robot = make_trial_robot(config, seed=sensor_seed, fault_seed=sensor_seed ^ 0x5EED, world=world)
-        if isinstance(robot, SubstepForcePeak):
-            robot.track_substep_peak()
-            held.append(robot)
-        return robot
-
-    o = run_trial(_LOOP["config"], model=_LOOP["model"], skill=_LOOP["skill"], protocol="error-added",
-                  controller="lfd+sl", seed=seed, trial=trial, robot_factory=factory)
-    return o.as_dict(), float(held[0].substep_peak_force_n) if held else float("nan")
-
-
 def run_loop(trials: int, *, exploration_trials: int, seed: int, workers: int, work_dir: Path) -> dict[str, Any]:
     """The whole learning loop on the target's cell (see the module docstring): its summary."""
     from insertkit.evaluation.pipeline import build_pipeline
@@ -348,11 +314,14 @@ def run_loop(trials: int, *, exploration_trials: int, seed: int, workers: int, w
     print(f"  pipeline: {art.training_trials} training trials, {time.perf_counter() - t0:.0f} s wall", flush=True)
     got: list[tuple[dict[str, Any], float]] = []
     t1 = time.perf_counter()
+    # bench_variability's trial: the LfD+SL trial of ``insertkit evaluate``, the true force over every substep
+    from bench_variability import _tilt_init, _tilt_trial
+
     init = (cfg.to_toml(), str(art.model_dir), str(art.skill_path))
     runner = ProcessExecutor(max(1, workers))
-    for k, g in enumerate(runner.map_unordered(_loop_trial, [(seed, i) for i in range(trials)], initializer=_loop_init,
-                                               initargs=init)):
-        got.append(g)
+    jobs = [("error-added", seed, i) for i in range(trials)]
+    for k, (_, o, peak) in enumerate(runner.map_unordered(_tilt_trial, jobs, initializer=_tilt_init, initargs=init)):
+        got.append((o, peak))
         if (k + 1) % max(1, trials // 10) == 0:
             el = time.perf_counter() - t1
             print(f"  loop: {k + 1}/{trials} ({el:.0f} s, ETA {el / (k + 1) * (trials - k - 1):.0f} s)", flush=True)

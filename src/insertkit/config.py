@@ -1204,12 +1204,16 @@ class Config(_Section):
         return "early" if self.insertion.strategy == "oneshot" else "steady"
 
     @property
+    def camera_error_m(self) -> float:
+        """R, the camera's configured error per axis (m): ``camera.error_radius_m``, default the peg radius."""
+        return self.geometry.peg_radius_m if self.camera.error_radius_m is None else self.camera.error_radius_m
+
+    @property
     def camera_reach_m(self) -> float:
         """The farthest a hole can lie from the camera's estimate under ``[camera]`` (m): the corner of
-        the error-added square, ``R sqrt(2)`` (R = camera.error_radius_m, default the peg radius); the
-        moving-hole error is drawn within R in norm, inside it."""
-        r = self.geometry.peg_radius_m if self.camera.error_radius_m is None else self.camera.error_radius_m
-        return math.sqrt(2.0) * r
+        the error-added square, ``R sqrt(2)`` (R = :attr:`camera_error_m`); the moving-hole error is
+        drawn within R in norm, inside it."""
+        return math.sqrt(2.0) * self.camera_error_m
 
     @property
     def divergence_bound_m(self) -> float:

@@ -26,7 +26,6 @@ Frames: xy in the robot base frame (m); d = peg - hole; the wrench in the sensor
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -237,7 +236,7 @@ class Reading:
         familiar = (
             pred.familiar(ep.config)
             and consistent_with_last_step(pred, ep.attempts, radius, region)
-            and consistent_with_camera(pred, ep.attempts, ep.config.camera_reach_m / math.sqrt(2.0))
+            and consistent_with_camera(pred, ep.attempts, ep.config.camera_error_m)
         )
         if pred.familiarity is not None:
             ep.log.familiar = familiar
